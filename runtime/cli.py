@@ -1,0 +1,139 @@
+"""The `auv` command line.
+
+Bad input (a file, a parameter, an endpoint) ends with one line on stderr naming what is
+wrong and a non-zero status, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from runtime import log as logging_setup
+from runtime.runner import EXIT_CONFIG
+from schemas.files import FileError, describe, load_yaml
+from schemas.launch import DEFAULT_ENDPOINT, LaunchFile
+
+
+def _fail(message: str, status: int = EXIT_CONFIG) -> int:
+    print(f"auv: {message}", file=sys.stderr)
+    return status
+
+
+def _parse_params(args: argparse.Namespace) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    if args.params:
+        loaded = json.loads(args.params)
+        if not isinstance(loaded, dict):
+            raise ValueError("--params must be a JSON object")
+        params.update(loaded)
+    for item in args.param or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--param {item!r}: expected KEY=VALUE")
+        params[key] = yaml.safe_load(value) if value else ""
+    return params
+
+
+def cmd_service(args: argparse.Namespace) -> int:
+    from runtime import plugins
+    from runtime.bus import BusConfig
+    from runtime.runner import ServiceConfig, serve
+
+    if args.list or not args.name:
+        found = plugins.available()
+        for name, target in sorted(found.items()):
+            print(f"{name:20s} {target}")
+        if not found:
+            print("no services installed", file=sys.stderr)
+        return 0 if args.list else EXIT_CONFIG
+    try:
+        cls = plugins.load(args.name)
+    except plugins.ServiceNotFound as exc:
+        return _fail(str(exc))
+    try:
+        raw = _parse_params(args)
+        params = cls.Params.model_validate(raw)
+    except ValueError as exc:  # includes ValidationError
+        detail = describe(exc) if isinstance(exc, ValidationError) else str(exc)
+        return _fail(f"service {args.name}: params: {detail}")
+    name = args.instance or cls.name or args.name.rsplit(":", 1)[-1].lower()
+    config = ServiceConfig(
+        name=name,
+        vehicle=args.vehicle,
+        bus=BusConfig(mode="client", connect=tuple(args.connect or [DEFAULT_ENDPOINT])),
+        clock=args.clock,
+        log_level=args.log_level,
+        supervised=args.supervised,
+    )
+    return asyncio.run(serve(cls, params, config))
+
+
+def cmd_launch(args: argparse.Namespace) -> int:
+    from runtime.launch import launch
+
+    try:
+        spec = load_yaml(LaunchFile, args.file)
+    except FileError as exc:
+        return _fail(str(exc))
+    logging_setup.configure(service="launch", vehicle=spec.vehicle, level=spec.log_level)
+    return asyncio.run(launch(spec, listen=args.listen))
+
+
+def cmd_schemas(args: argparse.Namespace) -> int:
+    from runtime.schema_export import write_schemas
+
+    out = Path(args.out)
+    written = write_schemas(out)
+    print(f"wrote {len(written)} JSON Schema files to {out}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="auv", description="auv-backseat: AUV backseat runtime")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("service", help="run one service in the foreground")
+    s.add_argument("name", nargs="?", help="an installed service name, or package.module:Class")
+    s.add_argument("--list", action="store_true", help="list the installed services")
+    s.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help=f"router to join (default {DEFAULT_ENDPOINT}); repeatable")
+    s.add_argument("--vehicle", default="auv1", help="vehicle namespace (default auv1)")
+    s.add_argument("--name", dest="instance", help="instance name (default: the service's)")
+    s.add_argument("--clock", choices=["sim", "wall"], default="sim",
+                   help="follow the frontseat's mission clock (sim, default) or wall time")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE", help="one parameter")
+    s.add_argument("--params", metavar="JSON", help="parameters as a JSON object")
+    s.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    s.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
+    s.set_defaults(func=cmd_service)
+
+    la = sub.add_parser("launch", help="start what a launch file names, supervised, until Ctrl-C")
+    la.add_argument("file", help="launch file (YAML)")
+    la.add_argument("--listen", action="append", metavar="ENDPOINT",
+                    help="where the router listens, instead of the file's; repeatable")
+    la.set_defaults(func=cmd_launch)
+
+    sc = sub.add_parser("schemas", help="write a JSON Schema file per message and file model")
+    sc.add_argument("--out", required=True, metavar="DIR")
+    sc.set_defaults(func=cmd_schemas)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,219 @@
+"""The mission clock: one time for the whole vehicle, possibly faster than real time.
+
+The simulated frontseat owns a MasterClock and publishes it; every other process follows it
+with a FollowerClock. Mission logic reads time and sleeps only through a Clock, so a speed
+factor runs a whole mission faster with the same behaviour. A WallClock serves against a real
+frontseat, or tools that need no simulation.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import AsyncIterator, Callable
+
+from schemas.clock import ClockTick
+
+# A follower stops its time this long (wall) after the last tick: without its owner,
+# mission time stands still rather than running on by itself.
+MAX_EXTRAPOLATION_S = 2.0
+# Ticks over which a follower keeps the least-delayed estimate of the master's time.
+ESTIMATE_WINDOW = 20
+# Longest wall sleep between looks at the estimate.
+SLEEP_SLICE_S = 0.25
+# A tick this far (mission s) ahead of the estimate means the master's time jumped.
+RESET_THRESHOLD_S = 1.0
+
+
+class Clock(ABC):
+    """Mission time in seconds, sleeping and periodic timers in mission time."""
+
+    missed_ticks: int = 0
+
+    @property
+    @abstractmethod
+    def speed(self) -> float:
+        """Mission seconds per wall second."""
+
+    @abstractmethod
+    def now(self) -> float:
+        """Mission time, s."""
+
+    @property
+    def ready(self) -> bool:
+        return True
+
+    async def wait_ready(self) -> None:
+        return None
+
+    @abstractmethod
+    async def sleep_until(self, t_s: float) -> None:
+        """Return once mission time has reached t_s."""
+
+    async def sleep(self, dt_s: float) -> None:
+        await self.sleep_until(self.now() + dt_s)
+
+    async def every(self, period_s: float, *, start_s: float | None = None) -> AsyncIterator[float]:
+        """Yield the scheduled mission times start, start + period, ...
+
+        Deadlines are absolute, so the rate holds in mission time however long the loop body
+        takes; when the body overruns whole periods those ticks are skipped (and counted in
+        `missed_ticks`) instead of firing in a burst.
+        """
+        if period_s <= 0:
+            raise ValueError("period_s must be positive")
+        await self.wait_ready()
+        due = self.now() if start_s is None else start_s
+        while True:
+            await self.sleep_until(due)
+            yield due
+            due += period_s
+            behind = self.now() - due
+            if behind >= period_s:
+                skip = math.floor(behind / period_s)
+                self.missed_ticks += skip
+                due += skip * period_s
+
+
+class WallClock(Clock):
+    """Unix time; mission time is wall time."""
+
+    @property
+    def speed(self) -> float:
+        return 1.0
+
+    def now(self) -> float:
+        return time.time()
+
+    async def sleep_until(self, t_s: float) -> None:
+        delay = t_s - time.time()
+        if delay > 0:
+            await asyncio.sleep(delay)
+
+
+class MasterClock(Clock):
+    """The owner's clock: mission time runs at `speed` from `start_s`, on this host's
+    monotonic clock. `publish()` sends it to the followers."""
+
+    def __init__(
+        self, speed: float, start_s: float = 0.0, monotonic: Callable[[], float] = time.monotonic
+    ) -> None:
+        if speed <= 0:
+            raise ValueError("speed must be positive")
+        self._speed = speed
+        self._mono = monotonic
+        self._t0 = start_s
+        self._m0 = monotonic()
+        self._seq = 0
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    def now(self) -> float:
+        return self._t0 + (self._mono() - self._m0) * self._speed
+
+    async def sleep_until(self, t_s: float) -> None:
+        delay = (t_s - self.now()) / self._speed
+        if delay > 0:
+            await asyncio.sleep(delay)
+
+    def tick(self) -> ClockTick:
+        self._seq += 1
+        return ClockTick(t_s=max(self.now(), 0.0), speed=self._speed, seq=self._seq)
+
+
+class FollowerClock(Clock):
+    """Mission time estimated from the master's ticks.
+
+    Each tick says the master's time when it was sent; it arrives a little later, so the
+    estimate keeps, over the last few ticks, the one that implies the latest time (the
+    least-delayed tick). Between ticks time runs on at the master's speed; it never goes
+    backwards except when the master itself restarted.
+    """
+
+    def __init__(self, monotonic: Callable[[], float] = time.monotonic) -> None:
+        self._mono = monotonic
+        self._speed = 1.0
+        self._offsets: deque[float] = deque(maxlen=ESTIMATE_WINDOW)
+        self._offset = 0.0  # mission time = offset + monotonic * speed
+        self._last_tick_mono = -math.inf
+        self._last_tick_t = 0.0
+        self._last_seq = -1
+        self._last_now = -math.inf
+        self._ready = asyncio.Event()
+        self._changed = asyncio.Event()
+        self.resets = 0
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @property
+    def ready(self) -> bool:
+        return self._ready.is_set()
+
+    async def wait_ready(self) -> None:
+        await self._ready.wait()
+
+    @property
+    def stale(self) -> bool:
+        """No tick for MAX_EXTRAPOLATION_S wall seconds: mission time has stopped."""
+        return self._mono() - self._last_tick_mono > MAX_EXTRAPOLATION_S
+
+    def observe(self, tick: ClockTick) -> None:
+        m = self._mono()
+        candidate = tick.t_s - m * tick.speed
+        restarted = tick.seq < self._last_seq or tick.speed != self._speed
+        if self.ready and not restarted:
+            estimate = self._offset + m * self._speed
+            # Late ticks are normal (network, busy loops); a tick ahead of the estimate is not.
+            restarted = tick.t_s - estimate > RESET_THRESHOLD_S
+        was_stale = self.ready and self.stale
+        if restarted or not self.ready:
+            if self.ready:
+                self.resets += 1
+            self._offsets.clear()
+            self._speed = tick.speed
+            self._last_now = -math.inf
+        self._offsets.append(candidate)
+        self._offset = max(self._offsets)
+        self._last_tick_mono = m
+        self._last_tick_t = tick.t_s
+        self._last_seq = tick.seq
+        if not self.ready:
+            self._ready.set()
+        if was_stale:
+            self._changed.set()
+            self._changed = asyncio.Event()
+
+    def now(self) -> float:
+        if not self.ready:
+            return 0.0
+        m = self._mono()
+        m = min(m, self._last_tick_mono + MAX_EXTRAPOLATION_S)
+        t = max(self._offset + m * self._speed, self._last_tick_t)
+        if t < self._last_now:
+            t = self._last_now
+        self._last_now = t
+        return t
+
+    async def sleep_until(self, t_s: float) -> None:
+        await self.wait_ready()
+        while True:
+            remaining = t_s - self.now()
+            if remaining <= 0:
+                return
+            if self.stale:
+                await self._changed.wait()  # time stands still until the master is back
+                continue
+            # In slices, so that a restarted or re-timed master is noticed soon.
+            await asyncio.sleep(min(remaining / self._speed, SLEEP_SLICE_S))
+
+    async def follow(self, ticks: AsyncIterator[ClockTick]) -> None:
+        """Feed the clock from a stream of ticks, until the stream ends or is cancelled."""
+        async for tick in ticks:
+            self.observe(tick)

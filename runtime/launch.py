@@ -1,0 +1,275 @@
+"""The launcher: a router in this process, each service in its own, supervised.
+
+`auv launch FILE` opens a Zenoh router (a session in router mode, so there is no separate
+binary), starts every service of the launch file as `auv service NAME` in its own process
+group, forwards their logs, restarts them per policy with back-off, and on Ctrl-C or
+SIGTERM stops them in reverse order (SIGINT, then SIGTERM, then SIGKILL). A service
+started here also stops by itself if the launcher dies, since its stdin closes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import IO, Any
+
+import structlog
+
+from runtime.bus import Bus, BusConfig, BusError
+from runtime.runner import EXIT_CONFIG
+from schemas.launch import LaunchFile, ServiceSpec
+
+TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
+
+
+def _local(endpoint: str) -> str:
+    """The endpoint a local process connects to for a router listening on `endpoint`."""
+    for wildcard in ("0.0.0.0", "[::]"):
+        endpoint = endpoint.replace(wildcard, "127.0.0.1")
+    return endpoint
+
+
+def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -> list[str]:
+    cmd = [sys.executable, "-m", "runtime", "service", spec.service, "--name", spec.name,
+           "--vehicle", launch.vehicle, "--clock", spec.clock or launch.clock,
+           "--log-level", launch.log_level, "--params", json.dumps(spec.params),
+           "--supervised"]
+    for ep in spec.connect or connect:
+        cmd += ["--connect", ep]
+    return cmd
+
+
+@dataclass
+class Child:
+    spec: ServiceSpec
+    proc: asyncio.subprocess.Process | None = None
+    starts: int = 0
+    restarts: int = 0  # since the last stable run
+    stopping: bool = False
+    last_exit: int | None = None
+    history: list[int] = field(default_factory=list)  # pids, in start order
+
+    @property
+    def running(self) -> bool:
+        return self.proc is not None and self.proc.returncode is None
+
+
+class Supervisor:
+    """Starts, watches, restarts and stops the services of one launch file."""
+
+    def __init__(
+        self,
+        launch: LaunchFile,
+        *,
+        listen: list[str] | None = None,
+        out: IO[str] | None = None,
+        on_child_line: Callable[[str, dict[str, Any]], None] | None = None,
+    ) -> None:
+        self.launch = launch
+        self.listen = listen or (launch.router.listen if launch.router else [])
+        self.out = out or sys.stderr
+        self.on_child_line = on_child_line
+        self.log = structlog.get_logger("launch")
+        self.children = [Child(spec) for spec in launch.services]
+        self.finished = asyncio.Event()  # an `ends_launch` service exited on its own
+        self.finish_status = 0
+        self._stopping = False
+
+    @property
+    def connect(self) -> list[str]:
+        return [_local(ep) for ep in self.listen] if self.launch.router else self.launch.connect
+
+    async def run(self) -> int:
+        """Supervise until cancelled or until an `ends_launch` service is done."""
+        router: Bus | None = None
+        if self.launch.router is not None:
+            try:
+                router = await Bus.open(
+                    BusConfig(mode="router", listen=tuple(self.listen)), self.launch.vehicle
+                )
+            except BusError as exc:
+                self.log.error("router_failed", error=str(exc))
+                return EXIT_CONFIG
+            self.log.info("router_listening", endpoints=self.listen)
+        try:
+            async with asyncio.TaskGroup() as tg:
+                if router is not None:
+                    tg.create_task(self._watch_presence(router))
+                for child in self.children:
+                    tg.create_task(self._keep_running(child))
+                try:
+                    await self.finished.wait()
+                finally:
+                    await self.stop_all()
+                    raise _Stopped
+        except* _Stopped:
+            pass
+        finally:
+            if router is not None:
+                await router.close()
+        return self.finish_status
+
+    async def _watch_presence(self, bus: Bus) -> None:
+        async for change in bus.watch_presence():
+            self.log.info("service_up" if change.alive else "service_down",
+                          instance=change.service)
+
+    # -- one child -------------------------------------------------------------------------
+
+    async def _keep_running(self, child: Child) -> None:
+        spec = child.spec
+        delay = spec.restart_delay_s
+        while not child.stopping:
+            started = time.monotonic()
+            code = await self._run_once(child)
+            if child.stopping:
+                return
+            ran_s = time.monotonic() - started
+            if spec.ends_launch:
+                self.log.info("launch_finishing", instance=spec.name, exit_code=code)
+                self.finish_status = 0 if code == 0 else 1
+                self.finished.set()
+                return
+            if ran_s >= spec.stable_after_s:
+                child.restarts, delay = 0, spec.restart_delay_s
+            if code == EXIT_CONFIG:
+                self.log.error("service_misconfigured", instance=spec.name, exit_code=code)
+                return
+            if spec.restart == "never" or (spec.restart == "on-failure" and code == 0):
+                self.log.info("service_exited", instance=spec.name, exit_code=code)
+                return
+            if child.restarts >= spec.max_restarts:
+                self.log.error("service_given_up", instance=spec.name, exit_code=code,
+                               restarts=child.restarts)
+                return
+            child.restarts += 1
+            self.log.warning("service_restarting", instance=spec.name, exit_code=code,
+                             in_s=round(delay, 2), restart=child.restarts)
+            await asyncio.sleep(delay)
+            delay = min(delay * 2, spec.max_restart_delay_s)
+
+    async def _run_once(self, child: Child) -> int:
+        spec = child.spec
+        env = {**os.environ, **spec.env}
+        proc = await asyncio.create_subprocess_exec(
+            *service_command(spec, self.launch, self.connect),
+            stdin=asyncio.subprocess.PIPE,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.PIPE,
+            env=env,
+            start_new_session=True,  # its own process group: signals reach it alone
+        )
+        child.proc = proc
+        child.starts += 1
+        child.history.append(proc.pid)
+        self.log.info("service_spawned", instance=spec.name, pid=proc.pid, start=child.starts)
+        try:
+            async with asyncio.TaskGroup() as tg:
+                assert proc.stdout is not None and proc.stderr is not None
+                tg.create_task(self._forward(spec.name, proc.stdout))
+                tg.create_task(self._forward(spec.name, proc.stderr))
+                code = await proc.wait()
+        except BaseException:
+            # Cancelled while it runs: never leave it behind.
+            await self._terminate(child)
+            raise
+        child.last_exit = code
+        return code
+
+    async def _forward(self, name: str, stream: asyncio.StreamReader) -> None:
+        while True:
+            try:
+                line = await stream.readline()
+            except ValueError:  # a line longer than the buffer: pass a piece of it
+                line = await stream.read(65536)
+            if not line:
+                return
+            text = line.decode(errors="replace").rstrip("\n")
+            record: dict[str, Any] | None = None
+            if text.startswith("{"):
+                try:
+                    parsed = json.loads(text)
+                    record = parsed if isinstance(parsed, dict) else None
+                except ValueError:
+                    record = None
+            if record is None:
+                record = {"event": "output", "service": name, "line": text}
+                text = json.dumps(record)
+            if self.on_child_line is not None:
+                self.on_child_line(name, record)
+            self.out.write(text + "\n")
+            self.out.flush()
+
+    # -- stopping --------------------------------------------------------------------------
+
+    async def _terminate(self, child: Child) -> None:
+        """SIGINT, wait; SIGTERM, wait; SIGKILL. To the child's whole process group."""
+        proc = child.proc
+        if proc is None or proc.returncode is not None:
+            return
+        steps = ((signal.SIGINT, child.spec.stop_timeout_s), (signal.SIGTERM, TERM_GRACE_S),
+                 (signal.SIGKILL, None))
+        for sig, wait_s in steps:
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                await asyncio.wait_for(asyncio.shield(proc.wait()), wait_s)
+                break
+            except TimeoutError:
+                self.log.warning("service_stop_slow", instance=child.spec.name,
+                                 signal=sig.name)
+        await proc.wait()
+        # Anything it started and left in its group goes too.
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+    async def stop_all(self) -> None:
+        """Stop every service, last started first; each one fully before the next."""
+        if self._stopping:
+            return
+        self._stopping = True
+        for child in self.children:
+            child.stopping = True
+        for child in reversed(self.children):
+            if child.running:
+                self.log.info("service_stopping", instance=child.spec.name, pid=child.proc.pid)
+                await self._terminate(child)
+                self.log.info("service_ended", instance=child.spec.name,
+                              exit_code=child.proc.returncode)
+
+
+class _Stopped(Exception):
+    pass
+
+
+async def launch(launch_file: LaunchFile, *, listen: list[str] | None = None) -> int:
+    """`auv launch`: supervise until Ctrl-C, SIGTERM, or an `ends_launch` service ends."""
+    loop = asyncio.get_running_loop()
+    sup = Supervisor(launch_file, listen=listen)
+    task = asyncio.current_task()
+    assert task is not None
+    stopped_by: list[str] = []
+
+    def on_signal(name: str) -> None:
+        if not stopped_by:
+            stopped_by.append(name)
+            sup.log.info("launch_stopping", signal=name)
+            sup.finished.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, on_signal, signal.Signals(sig).name)
+    try:
+        return await sup.run()
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)

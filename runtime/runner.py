@@ -1,0 +1,199 @@
+"""Running one service as a process: bus, clock, logs, health, signals, clean stop.
+
+`serve()` opens the session, follows the mission clock, declares the service's presence,
+publishes its health every second and forwards its logs, runs the service's `run()`, and
+on SIGINT or SIGTERM (or when a supervising launcher goes away) stops all of it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import socket
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import structlog
+
+from runtime import log as logging_setup
+from runtime.bus import Bus, BusConfig, BusError
+from runtime.clock import Clock, FollowerClock, WallClock
+from runtime.service import Context, Service
+from schemas.health import Health, ServiceState
+from schemas.log import LogRecord
+from schemas.topics import CLOCK, HEALTH, LOG
+
+HEALTH_PERIOD_S = 1.0  # wall: health is for operators, not mission logic
+LOG_FLUSH_S = 0.2
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_CONFIG = 2  # bad parameters or endpoints: restarting would not help
+EXIT_NO_BUS = 3
+
+
+@dataclass
+class ServiceConfig:
+    name: str
+    vehicle: str = "auv1"
+    bus: BusConfig = field(default_factory=BusConfig)
+    clock: Literal["sim", "wall"] = "sim"
+    log_level: str = "info"
+    supervised: bool = False  # started by `auv launch`: stop when its stdin closes
+
+
+class _Health:
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.state: ServiceState = "starting"
+        self.started = time.monotonic()
+        self.host = socket.gethostname()
+
+    def record(self, bus: Bus, clock: Clock, ctx: Context | None) -> Health:
+        return Health(
+            service=self.name, state=self.state, pid=os.getpid(), host=self.host,
+            uptime_s=time.monotonic() - self.started,
+            t_s=clock.now() if clock.ready else None,
+            topics=bus.counters(), detail=ctx.detail[:500] if ctx else "",
+        )
+
+
+async def _publish_health(bus: Bus, health: _Health, clock: Clock, ctx_ref: list) -> None:
+    pub = bus.publisher(HEALTH, service=health.name)
+    while True:
+        pub.put(health.record(bus, clock, ctx_ref[0] if ctx_ref else None))
+        await asyncio.sleep(HEALTH_PERIOD_S)
+
+
+async def _forward_logs(bus: Bus, tap: logging_setup.LogTap, name: str, vehicle: str) -> None:
+    pub = bus.publisher(LOG, service=name)
+    try:
+        while True:
+            _flush_logs(pub, tap, name, vehicle)
+            await asyncio.sleep(LOG_FLUSH_S)
+    finally:
+        _flush_logs(pub, tap, name, vehicle)
+
+
+_RECORD_KEYS = {"event", "level", "wall", "t_s", "service", "vehicle"}
+
+
+def _flush_logs(pub: Any, tap: logging_setup.LogTap, name: str, vehicle: str) -> None:
+    while tap.records:
+        ev = tap.records.popleft()
+        t = ev.get("t_s")
+        pub.put(
+            LogRecord(
+                service=name, vehicle=vehicle, level=str(ev.get("level", "info")),
+                event=str(ev.get("event", "")), wall=str(ev.get("wall", "")),
+                t_s=t if isinstance(t, (int, float)) else None,
+                fields=logging_setup.json_safe(
+                    {k: v for k, v in ev.items() if k not in _RECORD_KEYS}
+                ),
+            )
+        )
+
+
+async def _watch_parent() -> None:
+    """Return when stdin reaches EOF: the launcher that started us is gone."""
+    loop = asyncio.get_running_loop()
+    reader = asyncio.StreamReader()
+    await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(reader), sys.stdin)
+    while await reader.read(4096):
+        pass
+
+
+async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) -> int:
+    """Run one service until it finishes or is told to stop; the process's exit status."""
+    tap = logging_setup.LogTap()
+    logging_setup.configure(
+        service=config.name, vehicle=config.vehicle, level=config.log_level, tap=tap
+    )
+    log = structlog.get_logger(config.name)
+    health = _Health(config.name)
+    me = asyncio.current_task()
+    assert me is not None
+    loop = asyncio.get_running_loop()
+    stop_reason: list[str] = []
+    finishing = False
+
+    def request_stop(why: str) -> None:
+        # Once the service is winding down on its own, a late signal changes nothing.
+        if not stop_reason and not finishing:
+            stop_reason.append(why)
+            me.cancel()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, request_stop, signal.Signals(sig).name)
+
+    try:
+        bus = await Bus.open(config.bus, config.vehicle)
+    except BusError as exc:
+        log.error("bus_unavailable", error=str(exc))
+        return EXIT_NO_BUS
+    except asyncio.CancelledError:
+        return EXIT_OK
+
+    clock: Clock = FollowerClock() if config.clock == "sim" else WallClock()
+    logging_setup.set_mission_time(lambda: clock.now() if clock.ready else None)
+    ctx_ref: list[Context] = []
+    token = bus.declare_presence(config.name)
+    status = EXIT_OK
+    try:
+        async with asyncio.TaskGroup() as tg:
+            aux = [
+                tg.create_task(_publish_health(bus, health, clock, ctx_ref)),
+                tg.create_task(_forward_logs(bus, tap, config.name, config.vehicle)),
+            ]
+            if isinstance(clock, FollowerClock):
+                aux.append(tg.create_task(clock.follow(aiter(bus.subscribe(CLOCK)))))
+            if config.supervised:
+                parent = tg.create_task(_watch_parent())
+                parent.add_done_callback(
+                    lambda t: t.cancelled() or request_stop("launcher_gone")
+                )
+                aux.append(parent)
+            try:
+                if not clock.ready:
+                    log.info("waiting_for_clock")
+                    await clock.wait_ready()
+                ctx = Context(name=config.name, service=service_cls, bus=bus, clock=clock,
+                              log=log)
+                ctx_ref.append(ctx)
+                service = service_cls(ctx, params)
+                health.state = "running"
+                log.info("service_started", pid=os.getpid(), clock=config.clock,
+                         speed=clock.speed)
+                await service.run()
+                log.info("service_finished")
+            finally:
+                for t in aux:
+                    t.cancel()
+    except asyncio.CancelledError:
+        if not stop_reason:
+            raise
+        log.info("service_stopped", reason=stop_reason[0])
+    except BaseExceptionGroup as group:  # a crash anywhere in the service
+        status = EXIT_FAILED
+        health.state = "failed"
+        for exc in group.exceptions:
+            log.error("service_failed", error=repr(exc), exc_info=exc)
+    finally:
+        finishing = True
+        if health.state != "failed":
+            health.state = "stopped"
+        try:
+            bus.publisher(HEALTH, service=config.name).put(
+                health.record(bus, clock, ctx_ref[0] if ctx_ref else None)
+            )
+            _flush_logs(bus.publisher(LOG, service=config.name), tap, config.name, config.vehicle)
+        except Exception as exc:  # the bus may already be gone; the exit status still says it
+            log.warning("final_health_not_sent", error=repr(exc))
+        token.undeclare()
+        await bus.close()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.remove_signal_handler(sig)
+    return status

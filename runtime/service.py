@@ -1,0 +1,90 @@
+"""The base of every service: its parameters, what it reads and writes, and `run()`.
+
+A service subclasses Service, declares a pydantic `Params` model and the topics it `reads`
+and `writes`, and implements one `async def run()` that owns its tasks. The Context it gets
+holds the bus, the mission clock and a logger; it refuses topics the service did not
+declare, so a service's surface is exactly what its class says.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, TypeVar
+
+from runtime.bus import Bus, Publisher, Queryable, Subscription
+from runtime.clock import Clock
+from schemas.base import Message, Model
+from schemas.topics import QueryTopic, Topic
+
+M = TypeVar("M", bound=Message)
+Req = TypeVar("Req", bound=Message)
+Rep = TypeVar("Rep", bound=Message)
+
+
+class NoParams(Model):
+    """A service without parameters."""
+
+
+class UndeclaredTopic(Exception):
+    pass
+
+
+class Context:
+    """What a running service may use. Built by the runner."""
+
+    def __init__(self, *, name: str, service: type[Service], bus: Bus, clock: Clock,
+                 log: Any) -> None:
+        self.name = name
+        self.vehicle = bus.vehicle
+        self.bus = bus
+        self.clock = clock
+        self.log = log
+        self.detail = ""  # a short status line that goes into the health record
+        self._reads = {t.name for t in service.reads}
+        self._writes = {t.name for t in service.writes}
+        self._service = service.__name__
+
+    def _check(self, topic: Topic | QueryTopic, declared: set[str], verb: str) -> None:
+        if topic.name not in declared:
+            raise UndeclaredTopic(
+                f"{self._service} {verb} {topic.name!r} but does not declare it in "
+                f"{'reads' if declared is self._reads else 'writes'}"
+            )
+
+    def publisher(self, topic: Topic[M], **parts: str) -> Publisher[M]:
+        self._check(topic, self._writes, "publishes")
+        return self.bus.publisher(topic, **parts)
+
+    def subscribe(self, topic: Topic[M], **parts: str) -> Subscription[M]:
+        self._check(topic, self._reads, "subscribes to")
+        return self.bus.subscribe(topic, **parts)
+
+    async def query(self, topic: QueryTopic[Req, Rep], request: Req, *, timeout_s: float,
+                    **parts: str) -> Rep:
+        self._check(topic, self._reads, "queries")
+        return await self.bus.query(topic, request, timeout_s=timeout_s, **parts)
+
+    def queryable(self, topic: QueryTopic[Req, Rep], **parts: str) -> Queryable[Req, Rep]:
+        self._check(topic, self._writes, "serves")
+        return self.bus.queryable(topic, **parts)
+
+
+class Service:
+    """Subclass this; the runner constructs it with a Context and validated Params."""
+
+    #: The default instance name (a launch file may give another).
+    name: ClassVar[str] = ""
+    #: The parameters, validated from the launch file or `--param` before the service starts.
+    Params: ClassVar[type[Model]] = NoParams
+    #: Topics (and query topics) it subscribes to or queries.
+    reads: ClassVar[tuple[Topic | QueryTopic, ...]] = ()
+    #: Topics it publishes, and query topics it serves.
+    writes: ClassVar[tuple[Topic | QueryTopic, ...]] = ()
+
+    def __init__(self, ctx: Context, params: Any) -> None:
+        self.ctx = ctx
+        self.params = params
+        self.log = ctx.log
+
+    async def run(self) -> None:
+        """The whole service: returns when it is done, is cancelled to stop."""
+        raise NotImplementedError

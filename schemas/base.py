@@ -1,0 +1,57 @@
+"""Base models: strict files and versioned bus messages.
+
+Every file and message of the project is a pydantic model that refuses unknown fields and
+non-finite numbers; a bus message also carries the version of its schema.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from pydantic import BaseModel, ConfigDict, field_validator
+from pydantic_core import PydanticCustomError
+
+# The error type the decoder looks for to count "unknown schema version" apart from
+# other invalid payloads.
+SCHEMA_VERSION_ERROR = "schema_version"
+
+
+class Model(BaseModel):
+    """A strict model: unknown fields, NaN and infinities are refused."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, validate_default=True)
+
+
+class Message(Model):
+    """A message on the bus.
+
+    To change a message incompatibly, raise the default of `schema_version` in that class;
+    peers that still send the old version are then rejected and counted, not misread.
+    """
+
+    schema_version: int = 1
+
+    # Set on each subclass by __pydantic_init_subclass__; names the schema in the Zenoh
+    # encoding, e.g. "auv.NavState/1".
+    SCHEMA: ClassVar[str] = "auv.Message/1"
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        cls.SCHEMA = f"auv.{cls.__name__}/{cls.expected_version()}"
+
+    @classmethod
+    def expected_version(cls) -> int:
+        return int(cls.model_fields["schema_version"].default)
+
+    @field_validator("schema_version")
+    @classmethod
+    def _known_version(cls, v: int) -> int:
+        want = cls.expected_version()
+        if v != want:
+            raise PydanticCustomError(
+                SCHEMA_VERSION_ERROR,
+                "unknown schema version {got} for {name}, expected {want}",
+                {"got": v, "want": want, "name": cls.__name__},
+            )
+        return v

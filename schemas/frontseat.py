@@ -1,0 +1,73 @@
+"""The frontseat's modes, its status and events, and what the backseat may ask of it."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from typing import Literal
+
+from pydantic import Field
+
+from schemas.base import Message
+
+
+class Mode(StrEnum):
+    """The frontseat's modes (design 4.4)."""
+
+    DIVE = "DIVE"
+    SURVEY = "SURVEY"
+    HANDOVER = "HANDOVER"
+    BACKSEAT = "BACKSEAT"
+    LOITER = "LOITER"
+    SURFACE = "SURFACE"
+    ENDED = "ENDED"
+
+
+class FrontseatStatus(Message):
+    """The frontseat's state, published periodically and on every change."""
+
+    t_s: float = Field(ge=0, description="mission time, s")
+    mode: Mode
+    mode_since_s: float = Field(ge=0, description="mission time the mode was entered, s")
+    handover_deadline_s: float | None = Field(
+        default=None, description="in HANDOVER: mission time by which a setpoint must arrive, s"
+    )
+    mission_timeout_s: float = Field(gt=0, description="mission time at which it surfaces, s")
+    setpoints_accepted: int = Field(default=0, ge=0)
+    setpoints_rejected: int = Field(default=0, ge=0, description="invalid: refused")
+    setpoints_clamped: int = Field(default=0, ge=0, description="beyond the envelope: clamped")
+
+
+EventKind = Literal[
+    "mode_change",
+    "survey_done",
+    "handover",
+    "deadline_missed",
+    "setpoint_timeout",
+    "control_granted",
+    "control_refused",
+    "mission_timeout",
+    "mission_done",
+]
+
+
+class FrontseatEvent(Message):
+    """Something the frontseat did or decided; never dropped on the bus."""
+
+    t_s: float = Field(ge=0, description="mission time, s")
+    kind: EventKind
+    mode: Mode = Field(description="the mode after the event")
+    previous_mode: Mode | None = None
+    reason: str = Field(default="", max_length=500)
+    deadline_s: float | None = Field(
+        default=None, description="handover: mission time by which a setpoint must arrive, s"
+    )
+    survey_depth_m: float | None = Field(default=None, description="handover: the survey's depth")
+    survey_speed_mps: float | None = Field(default=None, description="handover: survey speed")
+
+
+class FrontseatCommand(Message):
+    """The backseat asking the frontseat for control, or telling it the mission is done."""
+
+    t_s: float = Field(ge=0, description="mission time when sent, s")
+    kind: Literal["request_control", "mission_done"]
+    reason: str = Field(default="", max_length=500)

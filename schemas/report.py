@@ -1,0 +1,83 @@
+"""The mission report (design 4.3), written by `auv run --report`.
+
+Field names are a public contract. Units: metres, seconds, degrees (as in every file).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from schemas.base import Model
+from schemas.timeline import TimelineEntry
+
+NorthEast = tuple[float, float]
+
+
+class Handover(Model):
+    survey_end_t: float | None = Field(description="mission time the survey ended, s")
+    first_setpoint_t: float | None = Field(description="mission time of the first setpoint, s")
+    deadline: float = Field(description="the handover deadline, s after survey end")
+    met: bool
+
+
+class ReportTarget(Model):
+    id: int
+    center: NorthEast
+    size: tuple[float, float, float] = Field(description="[length, width, height], m")
+    yaw: float = Field(description="degrees")
+    top_depth: float
+    points: int
+
+
+class ReportGap(Model):
+    id: int
+    polygon: list[NorthEast]
+    area: float = Field(description="m^2")
+
+
+class PlanEntry(Model):
+    kind: Literal["transit", "inspect", "fill"]
+    target_or_gap_id: int | None
+    planning_s: float
+    length_m: float
+    path: list[tuple[float, float, float]] = Field(description="[[n, e, depth], ...]")
+
+
+class Coverage(Model):
+    survey_pct: float = Field(ge=0, le=100)
+    final_pct: float = Field(ge=0, le=100)
+
+
+class Limits(Model):
+    """The extremes actually flown."""
+
+    max_vertical_speed: float = Field(description="m/s, largest |d(depth)/dt| flown")
+    min_altitude: float | None = Field(description="m, lowest altitude flown")
+    max_depth: float = Field(description="m, deepest point flown")
+
+
+class Timings(Model):
+    detect_s: float | None
+    first_plan_s: float | None
+    total_plan_s: float | None
+    wall_s: float
+    speed: float
+
+
+class MissionReport(Model):
+    scenario: str
+    result: Literal["completed", "loiter_timeout", "aborted"]
+    reason: str
+    handover: Handover
+    targets: list[ReportTarget]
+    gaps: list[ReportGap]
+    plan: list[PlanEntry]
+    trajectory: list[tuple[float, float, float, float, float | None, float]] = Field(
+        description="[[t, north, east, depth, altitude, heading_deg], ...], at least 1 Hz"
+    )
+    coverage: Coverage
+    limits: Limits
+    timings: Timings
+    timeline: list[TimelineEntry]

@@ -1,0 +1,172 @@
+"""The scenario file (design 4.2): the vehicle, the world it flies in and its mission.
+
+Field names are a public contract and are kept exactly as documented; angles are degrees
+and headings clockwise from north, as in every file. A missing field takes its default (the
+paper's mission for settings, empty for lists of things); anything unknown or impossible is
+refused with a message that names the field.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, model_validator
+
+from schemas.base import Model
+from schemas.geometry import as_polygon, contains, sample_inside, self_intersection, signed_area
+
+NorthEast = tuple[float, float]
+
+DEFAULT_AREA: list[NorthEast] = [(0.0, 0.0), (0.0, 400.0), (300.0, 400.0), (300.0, 0.0)]
+
+
+class VehicleSpec(Model):
+    speed: PositiveFloat = Field(1.5, description="surge speed, m/s")
+    min_turn_radius: PositiveFloat = Field(15.0, description="m")
+    max_vertical_speed: PositiveFloat = Field(0.3, description="m/s, climbing or diving")
+    min_altitude: NonNegativeFloat = Field(4.0, description="m above the seabed, never less")
+    max_depth: PositiveFloat = Field(100.0, description="m")
+
+    @model_validator(mode="after")
+    def _can_climb_at_speed(self) -> VehicleSpec:
+        if self.max_vertical_speed >= self.speed:
+            raise ValueError(
+                f"max_vertical_speed {self.max_vertical_speed} m/s must be below "
+                f"speed {self.speed} m/s"
+            )
+        return self
+
+
+class Hill(Model):
+    """A Gaussian bump; height > 0 makes the seabed shallower."""
+
+    center: NorthEast
+    height: float = Field(description="m")
+    sigma: PositiveFloat = Field(description="m")
+
+
+class Seabed(Model):
+    depth: PositiveFloat = Field(45.0, description="m, at north = east = 0")
+    slope: tuple[float, float] = Field(
+        (0.0, 0.0), description="d(depth)/d(north), d(depth)/d(east)"
+    )
+    hills: list[Hill] = Field(default_factory=list)
+    roughness: NonNegativeFloat = Field(0.05, description="std of small-scale noise, m")
+
+    def depth_at(self, north: float | np.ndarray, east: float | np.ndarray) -> np.ndarray:
+        """The smooth seabed (m, positive down): plane and hills, without the roughness."""
+        n = np.asarray(north, dtype=float)
+        e = np.asarray(east, dtype=float)
+        d = self.depth + self.slope[0] * n + self.slope[1] * e
+        for h in self.hills:
+            r2 = (n - h.center[0]) ** 2 + (e - h.center[1]) ** 2
+            d = d - h.height * np.exp(-r2 / (2.0 * h.sigma**2))
+        return d
+
+
+class BoxTarget(Model):
+    kind: Literal["box"]
+    center: NorthEast
+    size: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = Field(
+        description="[length, width, height], m"
+    )
+    yaw: float = Field(0.0, description="degrees, heading of the length axis")
+
+
+class CylinderTarget(Model):
+    """An upright cylinder standing on the seabed."""
+
+    kind: Literal["cylinder"]
+    center: NorthEast
+    radius: PositiveFloat = Field(description="m")
+    height: PositiveFloat = Field(description="m")
+
+
+Target = Annotated[BoxTarget | CylinderTarget, Field(discriminator="kind")]
+
+
+class Survey(Model):
+    area: list[NorthEast] = Field(
+        default_factory=lambda: list(DEFAULT_AREA), description="polygon, [north, east]"
+    )
+    depth: PositiveFloat = Field(10.0, description="m")
+    lane_spacing: PositiveFloat = Field(70.0, description="m between lanes")
+    lane_heading: float = Field(0.0, description="degrees; lanes run along this heading")
+    skip_lanes: list[NonNegativeInt] = Field(default_factory=list)
+    sonar_off: list[tuple[NonNegativeFloat, NonNegativeFloat]] = Field(
+        default_factory=list, description="[[from_s, to_s], ...] mission-time windows"
+    )
+
+    @model_validator(mode="after")
+    def _area_and_windows(self) -> Survey:
+        if len(self.area) < 3:
+            raise ValueError(f"area has {len(self.area)} corners, a polygon needs at least 3")
+        poly = as_polygon(self.area)
+        if abs(signed_area(poly)) < 1e-6:
+            raise ValueError("area has no surface (its corners are in a line)")
+        crossing = self_intersection(poly)
+        if crossing is not None:
+            i, j = crossing
+            raise ValueError(f"area crosses itself (edges {i} and {j} meet)")
+        for k, (t0, t1) in enumerate(self.sonar_off):
+            if t1 <= t0:
+                raise ValueError(f"sonar_off[{k}] ends ({t1} s) before it starts ({t0} s)")
+        return self
+
+
+class Multibeam(Model):
+    beams: int = Field(256, ge=2, le=4096)
+    swath: float = Field(120.0, gt=0, lt=180, description="full across-track aperture, degrees")
+    max_range: PositiveFloat = Field(150.0, description="m")
+    rate: PositiveFloat = Field(2.0, description="pings per second")
+    noise: NonNegativeFloat = Field(0.05, description="range noise std, m")
+
+
+class FrontseatSpec(Model):
+    handover_deadline: PositiveFloat = Field(10.0, description="s, survey end to first setpoint")
+    setpoint_timeout: PositiveFloat = Field(3.0, description="s without setpoints")
+    mission_timeout: PositiveFloat = Field(7200.0, description="s; then the vehicle surfaces")
+    loiter_radius: PositiveFloat = Field(25.0, description="m, the idle circle")
+
+
+class Inspection(Model):
+    target_clearance: PositiveFloat = Field(15.0, description="m above a target's top")
+    min_target_height: PositiveFloat = Field(0.5, description="m above the local seabed plane")
+    gap_cell: PositiveFloat = Field(5.0, description="m, side of a gap-grid cell")
+    min_soundings: int = Field(1, ge=1, description="fewer soundings than this make a gap")
+
+
+class Scenario(Model):
+    name: str = "paper-wreck"
+    seed: int = 7
+    start: NorthEast = Field((-30.0, 0.0), description="[north, east] where the vehicle dives")
+    vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
+    seabed: Seabed = Field(default_factory=Seabed)
+    targets: list[Target] = Field(default_factory=list)
+    survey: Survey = Field(default_factory=Survey)
+    multibeam: Multibeam = Field(default_factory=Multibeam)
+    frontseat: FrontseatSpec = Field(default_factory=FrontseatSpec)
+    inspection: Inspection = Field(default_factory=Inspection)
+
+    @model_validator(mode="after")
+    def _survey_depth_fits(self) -> Scenario:
+        if self.survey.depth > self.vehicle.max_depth:
+            raise ValueError(
+                f"survey.depth {self.survey.depth} m is deeper than "
+                f"vehicle.max_depth {self.vehicle.max_depth} m"
+            )
+        poly = as_polygon(self.survey.area)
+        extent = float(np.max(poly.max(axis=0) - poly.min(axis=0)))
+        pts = sample_inside(poly, max(extent / 200.0, 1.0))
+        if self.seabed.hills:
+            centers = np.asarray([h.center for h in self.seabed.hills], dtype=float)
+            pts = np.vstack([pts, centers[contains(poly, centers[:, 0], centers[:, 1])]])
+        seabed = self.seabed.depth_at(pts[:, 0], pts[:, 1])
+        k = int(np.argmin(seabed))
+        if seabed[k] <= self.survey.depth:
+            raise ValueError(
+                f"survey.depth {self.survey.depth} m is at or below the seabed, which is "
+                f"{seabed[k]:.1f} m deep at [{pts[k, 0]:.0f}, {pts[k, 1]:.0f}]"
+            )
+        return self

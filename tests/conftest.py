@@ -1,0 +1,143 @@
+"""Fixtures for tests that start real processes and a real Zenoh router on loopback.
+
+Every router gets its own free port; every process started here is in its own process group
+and is killed, group and all, when the test ends, pass or fail.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import socket
+import subprocess
+import sys
+from collections.abc import AsyncIterator, Iterator
+from pathlib import Path
+
+import pytest
+
+from runtime.bus import Bus, BusConfig
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def auv_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "runtime", *args]
+
+
+class Processes:
+    """Processes a test started; all stopped (and their groups killed) at teardown."""
+
+    def __init__(self, logdir: Path) -> None:
+        self.logdir = logdir
+        self.started: list[tuple[subprocess.Popen, Path]] = []
+
+    def start(self, *args: str, name: str) -> subprocess.Popen:
+        log = self.logdir / f"{name}-{len(self.started)}.log"
+        proc = subprocess.Popen(
+            auv_command(*args),
+            cwd=REPO,
+            env=child_env(),
+            stdin=subprocess.DEVNULL,
+            stdout=log.open("w"),
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.started.append((proc, log))
+        return proc
+
+    def log_of(self, proc: subprocess.Popen) -> str:
+        for p, log in self.started:
+            if p is proc:
+                return log.read_text(errors="replace")
+        raise KeyError(proc.pid)
+
+    def stop_all(self) -> None:
+        for proc, _ in reversed(self.started):
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                    proc.wait(timeout=5)
+                except (ProcessLookupError, subprocess.TimeoutExpired):
+                    pass
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()
+
+    def dump(self) -> None:
+        for proc, log in self.started:
+            text = log.read_text(errors="replace")
+            print(f"----- {log.name} (pid {proc.pid}, exit {proc.returncode}) -----")
+            print(text[-4000:])
+
+
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[Processes]:
+    p = Processes(tmp_path)
+    try:
+        yield p
+    finally:
+        p.stop_all()
+        p.dump()  # shown by pytest only when the test failed
+
+
+@pytest.fixture
+def endpoint() -> str:
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+@pytest.fixture
+async def router(endpoint: str) -> AsyncIterator[Bus]:
+    bus = await Bus.open(BusConfig(mode="router", listen=(endpoint,)), "t1")
+    try:
+        yield bus
+    finally:
+        await bus.close()
+
+
+@pytest.fixture
+async def client(router: Bus, endpoint: str) -> AsyncIterator[Bus]:
+    bus = await Bus.open(BusConfig(mode="client", connect=(endpoint,)), "t1")
+    try:
+        yield bus
+    finally:
+        await bus.close()
+
+
+def start_service(procs: Processes, endpoint: str, spec: str, *extra: str,
+                  name: str | None = None) -> subprocess.Popen:
+    instance = name or spec.rsplit(":", 1)[-1].lower()
+    return procs.start(
+        "service", spec, "--connect", endpoint, "--vehicle", "t1", "--name", instance, *extra,
+        name=instance,
+    )
+
+
+async def wait_present(bus: Bus, *names: str, timeout_s: float = 20.0) -> None:
+    """Wait until every named service holds its liveliness token."""
+    want = set(names)
+
+    async def watch() -> None:
+        async for change in bus.watch_presence():
+            if change.alive:
+                want.discard(change.service)
+            if not want:
+                return
+
+    await asyncio.wait_for(watch(), timeout_s)

@@ -1,0 +1,131 @@
+"""Small services the integration tests run as real processes, through `auv service`."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import time
+
+from pydantic import Field
+
+from runtime.bus import QueryFailure
+from runtime.clock import MasterClock
+from runtime.service import Service
+from schemas.base import Model
+from schemas.topics import CLOCK
+from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, REPORT, RETAINED, STATE, Probe
+
+
+def rss_kb() -> int:
+    with open(f"/proc/{os.getpid()}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return 0
+
+
+class Echo(Service):
+    """Republishes every message of every schema from echo/in/<Type> to echo/out/<Type>."""
+
+    name = "echo"
+    reads = tuple(ECHO_IN.values())
+    writes = tuple(ECHO_OUT.values())
+
+    async def run(self) -> None:
+        async def relay(type_name: str) -> None:
+            out = self.ctx.publisher(ECHO_OUT[type_name])
+            async for msg in self.ctx.subscribe(ECHO_IN[type_name]):
+                out.put(msg)
+
+        async with asyncio.TaskGroup() as tg:
+            for type_name in ECHO_IN:
+                tg.create_task(relay(type_name))
+
+
+class ClockParams(Model):
+    speed: float = Field(50.0, gt=0)
+    rate_hz: float = Field(20.0, gt=0, description="ticks per wall second")
+
+
+class ClockMaster(Service):
+    """Owns and publishes a mission clock, as the simulated frontseat will."""
+
+    name = "clockmaster"
+    Params = ClockParams
+    writes = (CLOCK,)
+
+    async def run(self) -> None:
+        master = MasterClock(self.params.speed)
+        pub = self.ctx.publisher(CLOCK)
+        while True:
+            pub.put(master.tick())
+            await asyncio.sleep(1.0 / self.params.rate_hz)
+
+
+class TickerParams(Model):
+    period_s: float = Field(1.0, gt=0, description="mission seconds")
+
+
+class Ticker(Service):
+    """A periodic timer in mission time; reports when each tick really fired."""
+
+    name = "ticker"
+    Params = TickerParams
+    writes = (REPORT,)
+
+    async def run(self) -> None:
+        pub = self.ctx.publisher(REPORT, service=self.ctx.name)
+        seq = 0
+        async for _due in self.ctx.clock.every(self.params.period_s):
+            pub.put(Probe(seq=seq, t_s=self.ctx.clock.now(), wall=time.time()))
+            seq += 1
+
+
+class SlowParams(Model):
+    work_s: float = Field(0.2, gt=0, description="wall seconds of blocking work per message")
+
+
+class SlowConsumer(Service):
+    """Reads a latest-only stream and blocks its whole event loop on every message."""
+
+    name = "slow"
+    Params = SlowParams
+    reads = (STATE,)
+    writes = (REPORT,)
+
+    async def run(self) -> None:
+        pub = self.ctx.publisher(REPORT, service=self.ctx.name)
+        pub.put(Probe(seq=-1, rss_kb=rss_kb(), note="ready"))
+        async for msg in self.ctx.subscribe(STATE):
+            time.sleep(self.params.work_s)  # noqa: ASYNC251 - hogs the loop, on purpose
+            pub.put(Probe(seq=int(msg.t_s), wall=time.time(), rss_kb=rss_kb()))
+
+
+class Adder(Service):
+    """A queryable: replies seq + 1, refuses negative numbers, takes `delay_s` per query."""
+
+    name = "adder"
+    writes = (ADD, RETAINED)
+
+    async def run(self) -> None:
+        self.ctx.publisher(RETAINED).put(Probe(seq=42, note="published once, at start"))
+
+        async def add(req: Probe) -> Probe:
+            if req.seq < 0:
+                raise QueryFailure("negative", f"seq {req.seq} < 0")
+            if req.values:
+                await asyncio.sleep(req.values[0])  # the client asks for a slow answer
+            return Probe(seq=req.seq + 1, wall=time.time())
+
+        await self.ctx.queryable(ADD).serve(add, concurrency=8)
+
+
+class Crasher(Service):
+    """Fails after a moment, to exercise restart policies."""
+
+    name = "crasher"
+    writes = (REPORT,)
+
+    async def run(self) -> None:
+        await asyncio.sleep(0.5)
+        raise RuntimeError("crashing on purpose")
