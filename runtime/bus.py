@@ -19,7 +19,7 @@ import zenoh
 from zenoh import ext as zext
 
 from runtime.channel import Channel, ChannelClosed, Counters
-from runtime.codec import Rejected, decode, encode, encoding_of
+from runtime.codec import NOT_A_PUT, Rejected, decode, encode, encoding_of
 from runtime.log import RateLimitedLog
 from schemas.base import Message
 from schemas.health import TopicCounters
@@ -76,13 +76,6 @@ class QueryFailed(Exception):
         self.detail = detail
 
 
-@dataclass(frozen=True, slots=True)
-class RawSample:
-    key: str
-    payload: bytes
-    encoding: str
-
-
 class Publisher(Generic[M]):
     """Publishes one topic on one key; checks the type of what it is given."""
 
@@ -125,16 +118,19 @@ class Subscription(Generic[M]):
         self.topic = topic
         self.key = key
         self._log = bus.rejections
-        self._channel: Channel[RawSample, tuple[str, M]] = Channel(
+        wildcard = "*" in key
+        self._channel: Channel[zenoh.Sample, tuple[str, M]] = Channel(
             bus.loop,
             policy=topic.policy,
             capacity=topic.capacity,
             counters=bus._counters(key, "in"),
-            decode=lambda raw: (raw.key, decode(topic.type, raw.payload, raw.encoding)),
-            key_of=lambda raw: raw.key,
+            decode=self._decode,
+            # Only wildcard subscriptions pay for the sample's own key.
+            key_of=(lambda s: str(s.key_expr)) if wildcard else (lambda s: key),
             on_reject=self._rejected,
         )
-        handler = zenoh.handlers.Callback(self._on_sample, indirect=False)
+        # The callback runs on Zenoh's thread and only appends the sample to the channel.
+        handler = zenoh.handlers.Callback(self._channel.push, indirect=True)
         if topic.retained:
             self._sub = zext.declare_advanced_subscriber(
                 bus.session,
@@ -146,14 +142,15 @@ class Subscription(Generic[M]):
             self._sub = bus.session.declare_subscriber(key, handler)
         bus._closeables.append(self)
 
-    def _on_sample(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: hand over only
-        if sample.kind == zenoh.SampleKind.PUT:
-            self._channel.push(
-                RawSample(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
-            )
+    def _decode(self, sample: zenoh.Sample) -> tuple[str, M]:
+        key = str(sample.key_expr) if "*" in self.key else self.key
+        if sample.kind != zenoh.SampleKind.PUT:
+            raise Rejected(NOT_A_PUT, "a delete, not a message")
+        return key, decode(self.topic.type, sample.payload.to_bytes(), str(sample.encoding))
 
-    def _rejected(self, raw: RawSample, exc: Rejected) -> None:
-        self._log.warning("message_rejected", key=raw.key, reason=exc.reason, detail=exc.detail)
+    def _rejected(self, sample: zenoh.Sample, exc: Rejected) -> None:
+        self._log.warning("message_rejected", key=str(sample.key_expr), reason=exc.reason,
+                          detail=exc.detail)
 
     @property
     def counters(self) -> Counters:
@@ -248,7 +245,7 @@ class Queryable(Generic[Req, Rep]):
             on_discard=lambda q: _fail_raw(q, "shutting_down", "the service is stopping"),
         )
         self._q = bus.session.declare_queryable(
-            key, zenoh.handlers.Callback(self._channel.push, indirect=False), complete=True
+            key, zenoh.handlers.Callback(self._channel.push, indirect=True), complete=True
         )
         bus._closeables.append(self)
 
@@ -331,7 +328,7 @@ class PresenceWatch:
             on_reject=lambda s, e: None,
         )
         self._sub = bus.session.liveliness().declare_subscriber(
-            pattern, zenoh.handlers.Callback(self._channel.push, indirect=False), history=True
+            pattern, zenoh.handlers.Callback(self._channel.push, indirect=True), history=True
         )
         bus._closeables.append(self)
 
@@ -419,6 +416,8 @@ class Bus:
         started = time.monotonic()
         self.session.get(
             key,
+            # Direct, so that `on_done` runs after the last reply: with Zenoh's indirect
+            # callbacks the end of a query can overtake its replies.
             zenoh.handlers.Callback(on_reply, on_done, indirect=False),
             payload=encode(request),
             encoding=encoding_of(topic.request),

@@ -1,9 +1,10 @@
 """The hand-off from Zenoh's threads to one asyncio event loop, bounded by a delivery policy.
 
-A Zenoh callback only appends the raw sample to an inbox and, when no wake-up is already
-pending, schedules one drain on the loop; so a burst costs one `call_soon_threadsafe`, and
-nothing piles up in the loop's own queue however slow the consumer is. The drain decodes,
-validates and counts every sample, then queues the good ones:
+A Zenoh callback only appends the raw sample to an inbox and, when the loop is not already
+draining, schedules one drain; the loop keeps draining while samples keep coming, so a
+stream costs one wake-up per quiet gap rather than one per sample, and nothing piles up in
+the loop's own queue however slow the consumer is. The drain decodes, validates and counts
+every sample, then queues the good ones:
 
 - LATEST keeps the newest sample per key (at most `capacity` keys): older ones are dropped
   and counted; memory is bounded whatever the rates.
@@ -14,6 +15,7 @@ validates and counts every sample, then queues the good ones:
 from __future__ import annotations
 
 import asyncio
+import itertools
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -57,7 +59,12 @@ class Channel(Generic[Raw, Item]):
 
     `decode(raw)` turns a raw sample into an item or raises Rejected; `key_of(raw)` names
     the sample's key for the LATEST policy; `on_reject(raw, rejected)` runs on the loop for
-    each refused sample (to log it, or to answer a query with an error).
+    each refused sample (to log it, or to answer a query with an error); `on_discard(raw)`
+    for each sample still unread at close.
+
+    The producer's fast path takes no lock: it relies on deque and dict operations and
+    `next()` on an itertools counter being atomic under the GIL, so that a Zenoh thread never
+    waits on the loop for anything but room in a full LOSSLESS channel.
     """
 
     def __init__(
@@ -82,11 +89,18 @@ class Channel(Generic[Raw, Item]):
         self._key_of = key_of
         self._on_reject = on_reject
         self._on_discard = on_discard
-        self._lock = threading.Lock()
-        self._room = threading.Condition(self._lock)
-        self._inbox: deque[Raw] | dict[str, Raw] = {} if self._latest else deque()
-        self._ready: deque[Item] | dict[str, Item] = {} if self._latest else deque()
-        self._held = 0  # LOSSLESS: samples in the inbox and ready together
+        self._inbox_deque: deque[Raw] = deque()  # LOSSLESS
+        self._inbox_latest: dict[str, Raw] = {}  # LATEST, by key
+        self._ready_deque: deque[Item] = deque()
+        self._ready_latest: dict[str, Item] = {}
+        # LOSSLESS room: samples held = pushed - released.
+        self._pushed = itertools.count()
+        self._released = 0  # written by the loop only
+        self._low_water = capacity // 2
+        self._room = threading.Condition()
+        self._producer_waiting = False
+        self._inbox_drops = 0  # LATEST: superseded before the loop saw them
+        self._ready_drops = 0  # LATEST: superseded before the consumer took them
         self._wake_pending = False
         self._closed = False
         self._event = asyncio.Event()
@@ -95,59 +109,73 @@ class Channel(Generic[Raw, Item]):
     # -- any thread (Zenoh's) -------------------------------------------------------------
 
     def push(self, raw: Raw) -> None:
-        with self._lock:
-            if self._closed:
-                return
-            if self._latest:
-                key = self._key_of(raw)
-                inbox = self._inbox
-                assert isinstance(inbox, dict)
-                if inbox.pop(key, None) is not None:
-                    self.counters.dropped += 1
-                elif len(inbox) >= self._capacity:
-                    del inbox[next(iter(inbox))]
-                    self.counters.dropped += 1
-                inbox[key] = raw
-            else:
-                if self._held >= self._capacity:
-                    self.waits += 1
-                    while self._held >= self._capacity and not self._closed:
-                        self._room.wait(0.5)
-                    if self._closed:
-                        return
-                self._held += 1
-                self._inbox.append(raw)  # type: ignore[union-attr]
-            if self._wake_pending:
-                return
+        if self._closed:
+            return
+        if self._latest:
+            inbox = self._inbox_latest
+            key = self._key_of(raw)
+            if key in inbox:
+                self._inbox_drops += 1
+            elif len(inbox) >= self._capacity:
+                try:
+                    inbox.pop(next(iter(inbox)))
+                    self._inbox_drops += 1
+                except (KeyError, StopIteration, RuntimeError):
+                    pass  # the loop emptied it meanwhile
+            inbox[key] = raw
+        else:
+            held = next(self._pushed) - self._released
+            if held >= self._capacity:
+                self._wait_for_room(held)
+                if self._closed:
+                    return
+            self._inbox_deque.append(raw)
+        # Wake the loop once per burst. The loop clears the flag before it drains, so a
+        # sample appended after its last look always schedules a new drain.
+        if not self._wake_pending:
             self._wake_pending = True
-        try:
-            self._loop.call_soon_threadsafe(self._drain)
-        except RuntimeError:
-            pass  # the loop is closed: the process is ending
+            try:
+                self._loop.call_soon_threadsafe(self._drain)
+            except RuntimeError:
+                pass  # the loop is closed: the process is ending
+
+    def _wait_for_room(self, held: int) -> None:
+        self.waits += 1
+        pushed = held + self._released  # this sample's number
+        with self._room:
+            self._producer_waiting = True
+            while pushed - self._released >= self._capacity and not self._closed:
+                self._room.wait(0.05)
 
     # -- the loop's thread -----------------------------------------------------------------
 
     def _take(self) -> list[Raw]:
-        with self._lock:
-            inbox = self._inbox
-            if self._latest:
-                assert isinstance(inbox, dict)
-                batch = list(inbox.values())
-                inbox.clear()
-            else:
-                assert isinstance(inbox, deque)
-                n = min(len(inbox), DRAIN_BATCH)
-                batch = [inbox.popleft() for _ in range(n)]
-            more = bool(inbox)
-            if not more:
-                self._wake_pending = False
-        if more:
-            self._loop.call_soon(self._drain)
+        batch: list[Raw] = []
+        if self._latest:
+            inbox = self._inbox_latest
+            while inbox:
+                try:
+                    batch.append(inbox.popitem()[1])
+                except KeyError:
+                    break
+        else:
+            inbox_q = self._inbox_deque
+            while inbox_q and len(batch) < DRAIN_BATCH:
+                batch.append(inbox_q.popleft())
         return batch
 
     def _drain(self) -> None:
+        batch = self._take()
+        if not batch:
+            # Quiet: the next sample wakes the loop again. Clear the flag first, then look
+            # once more, so a sample that slipped in between is not stranded.
+            self._wake_pending = False
+            if self._inbox_deque or self._inbox_latest:
+                self._wake_pending = True
+                self._loop.call_soon(self._drain)
+            return
         refused = 0
-        for raw in self._take():
+        for raw in batch:
             try:
                 item = self._decode(raw)
             except Rejected as exc:
@@ -157,44 +185,50 @@ class Channel(Generic[Raw, Item]):
                 continue
             self.counters.messages += 1
             if self._latest:
-                ready = self._ready
-                assert isinstance(ready, dict)
+                ready = self._ready_latest
                 key = self._key_of(raw)
                 if ready.pop(key, None) is not None:
-                    self.counters.dropped += 1
+                    self._ready_drops += 1
                 elif len(ready) >= self._capacity:
                     del ready[next(iter(ready))]
-                    self.counters.dropped += 1
+                    self._ready_drops += 1
                 ready[key] = item
             else:
-                self._ready.append(item)  # type: ignore[union-attr]
-        if refused and not self._latest:
+                self._ready_deque.append(item)
+        if self._latest:
+            self.counters.dropped = self._inbox_drops + self._ready_drops
+        elif refused:
             self._release(refused)
-        if self._ready:
+        if self._ready_latest or self._ready_deque:
             self._event.set()
+        # Look again after the consumer has had its turn: while samples keep coming they are
+        # picked up here, without a wake-up from Zenoh's thread for each one.
+        self._loop.call_soon(self._drain)
 
     def _release(self, n: int) -> None:
-        with self._lock:
-            self._held -= n
-            self._room.notify(n)
+        self._released += n
+        # Wake a waiting Zenoh thread only once half the room is free: one wake-up (and
+        # one GIL hand-over) per many samples, not one per sample.
+        if self._producer_waiting and self.held <= self._low_water:
+            with self._room:
+                self._producer_waiting = False
+                self._room.notify_all()
 
     def get_nowait(self) -> Item:
         """The next item; raises IndexError when there is none yet."""
-        ready = self._ready
         if self._latest:
-            assert isinstance(ready, dict)
+            ready = self._ready_latest
             if not ready:
                 raise IndexError("empty")
             return ready.pop(next(iter(ready)))
-        assert isinstance(ready, deque)
-        item = ready.popleft()
+        item = self._ready_deque.popleft()
         self._release(1)
         return item
 
     async def get(self) -> Item:
         """The next item, waiting for one; raises ChannelClosed once closed and empty."""
         while True:
-            if self._ready:
+            if self._ready_latest or self._ready_deque:
                 return self.get_nowait()
             if self._closed:
                 raise ChannelClosed
@@ -202,15 +236,22 @@ class Channel(Generic[Raw, Item]):
             await self._event.wait()
 
     def __len__(self) -> int:
-        return len(self._ready)
+        return len(self._ready_latest) + len(self._ready_deque)
+
+    @property
+    def held(self) -> int:
+        """Samples taken in and not yet handed to the consumer."""
+        return (len(self._inbox_deque) + len(self._ready_deque) + len(self._inbox_latest)
+                + len(self._ready_latest))
 
     def close(self) -> None:
         """Stop accepting samples and wake everyone waiting, on either side. Loop thread."""
-        with self._lock:
-            self._closed = True
-            leftovers = list(self._inbox.values() if self._latest else self._inbox)  # type: ignore[union-attr]
-            self._inbox.clear()
+        self._closed = True
+        with self._room:
             self._room.notify_all()
+        leftovers = list(self._inbox_latest.values()) + list(self._inbox_deque)
+        self._inbox_latest.clear()
+        self._inbox_deque.clear()
         if self._on_discard is not None:
             for raw in leftovers:
                 self._on_discard(raw)

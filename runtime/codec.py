@@ -9,7 +9,7 @@ from typing import TypeVar
 
 from pydantic import ValidationError
 
-from schemas.base import SCHEMA_VERSION_ERROR, Message
+from schemas.base import VERSION_FIELD, Message
 
 M = TypeVar("M", bound=Message)
 
@@ -20,6 +20,7 @@ GARBAGE = "garbage"  # not JSON at all
 WRONG_SCHEMA = "wrong_schema"  # the encoding names another message type
 UNKNOWN_VERSION = "unknown_version"  # the right type at a version we do not speak
 INVALID = "invalid"  # JSON that does not validate as the topic's type
+NOT_A_PUT = "delete"  # a Zenoh delete on a message topic: there is no message in it
 
 
 class Rejected(Exception):
@@ -48,15 +49,19 @@ def decode(msg_type: type[M], payload: bytes, encoding: str | None = None) -> M:
                 raise Rejected(UNKNOWN_VERSION, f"{schema}, expected {msg_type.SCHEMA}")
             raise Rejected(WRONG_SCHEMA, f"{schema}, expected {msg_type.SCHEMA}")
     try:
-        return msg_type.model_validate_json(payload)
+        return msg_type.__pydantic_validator__.validate_json(payload)
     except ValidationError as exc:
-        errors = exc.errors(include_url=False, include_input=False)
+        errors = exc.errors(include_url=False)
         kinds = {e["type"] for e in errors}
         if "json_invalid" in kinds or "json_type" in kinds:
             raise Rejected(GARBAGE, f"{len(payload)} bytes that are not a JSON object") from None
-        if SCHEMA_VERSION_ERROR in kinds:
-            msg = next(e["msg"] for e in errors if e["type"] == SCHEMA_VERSION_ERROR)
-            raise Rejected(UNKNOWN_VERSION, msg) from None
+        version = next((e for e in errors if e["loc"] == (VERSION_FIELD,)), None)
+        if version is not None and version["type"] != "missing":
+            raise Rejected(
+                UNKNOWN_VERSION,
+                f"schema version {version.get('input')!r} of {msg_type.__name__}, "
+                f"expected {msg_type.expected_version()}",
+            ) from None
         first = errors[0]
         where = ".".join(str(p) for p in first["loc"]) or "(root)"
         more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""

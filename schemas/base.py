@@ -6,14 +6,13 @@ non-finite numbers; a bus message also carries the version of its schema.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, field_validator
-from pydantic_core import PydanticCustomError
+from pydantic import BaseModel, ConfigDict
 
-# The error type the decoder looks for to count "unknown schema version" apart from
-# other invalid payloads.
-SCHEMA_VERSION_ERROR = "schema_version"
+# The field whose failure the decoder counts as "unknown schema version", apart from other
+# invalid payloads.
+VERSION_FIELD = "schema_version"
 
 
 class Model(BaseModel):
@@ -25,14 +24,14 @@ class Model(BaseModel):
 class Message(Model):
     """A message on the bus.
 
-    To change a message incompatibly, raise the default of `schema_version` in that class;
-    peers that still send the old version are then rejected and counted, not misread.
+    To change a message incompatibly, redeclare `schema_version` in that class with the next
+    number (`schema_version: Literal[2] = 2`); peers that still send the old version are then
+    rejected and counted, not misread.
     """
 
-    schema_version: int = 1
+    schema_version: Literal[1] = 1
 
-    # Set on each subclass by __pydantic_init_subclass__; names the schema in the Zenoh
-    # encoding, e.g. "auv.NavState/1".
+    # Set on each subclass; names the schema in the Zenoh encoding, e.g. "auv.NavState/1".
     SCHEMA: ClassVar[str] = "auv.Message/1"
 
     @classmethod
@@ -43,15 +42,3 @@ class Message(Model):
     @classmethod
     def expected_version(cls) -> int:
         return int(cls.model_fields["schema_version"].default)
-
-    @field_validator("schema_version")
-    @classmethod
-    def _known_version(cls, v: int) -> int:
-        want = cls.expected_version()
-        if v != want:
-            raise PydanticCustomError(
-                SCHEMA_VERSION_ERROR,
-                "unknown schema version {got} for {name}, expected {want}",
-                {"got": v, "want": want, "name": cls.__name__},
-            )
-        return v

@@ -103,12 +103,12 @@ class Survey(Model):
         if len(self.area) < 3:
             raise ValueError(f"area has {len(self.area)} corners, a polygon needs at least 3")
         poly = as_polygon(self.area)
-        if abs(signed_area(poly)) < 1e-6:
-            raise ValueError("area has no surface (its corners are in a line)")
         crossing = self_intersection(poly)
         if crossing is not None:
             i, j = crossing
             raise ValueError(f"area crosses itself (edges {i} and {j} meet)")
+        if abs(signed_area(poly)) < 1e-6:
+            raise ValueError("area has no surface (its corners are in a line)")
         for k, (t0, t1) in enumerate(self.sonar_off):
             if t1 <= t0:
                 raise ValueError(f"sonar_off[{k}] ends ({t1} s) before it starts ({t0} s)")

@@ -83,9 +83,10 @@ class QueryTopic(_Keyed, Generic[Req, Rep]):
     capacity: int = 64  # queries waiting to be handled
 
 
+# Not retained: a cached tick is old by the time it arrives, and would skew a new follower.
 CLOCK = Topic(
-    "clock", "auv/{vehicle}/clock", "mission time, from the frontseat",
-    ClockTick, Policy.LATEST, capacity=1, retained=1,
+    "clock", "auv/{vehicle}/clock", "mission time, from the frontseat, 20 Hz wall",
+    ClockTick, Policy.LATEST, capacity=1,
 )
 NAV = Topic(
     "nav", "auv/{vehicle}/nav", "navigation state, 10 Hz mission time",

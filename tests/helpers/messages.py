@@ -38,3 +38,5 @@ RETAINED = Topic("test_retained", "auv/{vehicle}/test/retained", "a retained sta
                  Probe, Policy.LATEST, capacity=1, retained=1)
 ADD = QueryTopic("test_add", "auv/{vehicle}/test/add", "adds one to seq", Probe, Probe,
                  capacity=16)
+FLOOD = Topic("test_flood", "auv/{vehicle}/test/flood", "a lossless stream with little room",
+              Probe, Policy.LOSSLESS, capacity=4)

@@ -13,7 +13,7 @@ from runtime.clock import MasterClock
 from runtime.service import Service
 from schemas.base import Model
 from schemas.topics import CLOCK
-from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, REPORT, RETAINED, STATE, Probe
+from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, FLOOD, REPORT, RETAINED, STATE, Probe
 
 
 def rss_kb() -> int:
@@ -129,3 +129,19 @@ class Crasher(Service):
     async def run(self) -> None:
         await asyncio.sleep(0.5)
         raise RuntimeError("crashing on purpose")
+
+
+class Flooder(Service):
+    """Publishes a lossless stream as fast as the network takes it."""
+
+    name = "flooder"
+    writes = (FLOOD,)
+
+    async def run(self) -> None:
+        pub = self.ctx.publisher(FLOOD)
+        seq = 0
+        while True:
+            pub.put(Probe(seq=seq))
+            seq += 1
+            if seq % 100 == 0:
+                await asyncio.sleep(0)

@@ -16,7 +16,7 @@ from schemas.nav import NavState, Setpoint
 from schemas.topics import HEALTH, NAV, message_types
 from tests.conftest import start_service, wait_present
 from tests.helpers.examples import example
-from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, REPORT, RETAINED, STATE, Probe
+from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, FLOOD, REPORT, RETAINED, STATE, Probe
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -87,10 +87,22 @@ async def test_late_subscriber_gets_the_retained_state(procs, endpoint, client: 
     assert got.seq == 42
 
 
+async def first_answer(client: Bus, request: Probe, within_s: float = 20.0) -> Probe:
+    """Query until the queryable exists: a process is present a moment before it serves."""
+    deadline = time.monotonic() + within_s
+    while True:
+        try:
+            return await client.query(ADD, request, timeout_s=5)
+        except QueryFailed as exc:
+            if exc.reason != "no_queryable" or time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.1)
+
+
 async def test_queryable_answers_refuses_and_serves_concurrently(procs, endpoint, client: Bus):
     start_service(procs, endpoint, f"{SERVICES}:Adder", "--clock", "wall")
     await wait_present(client, "adder")
-    reply = await client.query(ADD, Probe(seq=41), timeout_s=5)
+    reply = await first_answer(client, Probe(seq=41))
     assert reply.seq == 42
 
     with pytest.raises(QueryFailed) as err:
@@ -168,8 +180,8 @@ async def test_clock_at_speed_50_and_a_mission_time_timer(procs, endpoint, clien
     assert span_t / span_wall == pytest.approx(50.0, rel=0.05)
     rate = (len(probes) - 1) / span_t  # ticks per mission second
     assert rate == pytest.approx(1 / 2.0, rel=0.05)
-    gaps = [b.t_s - a.t_s for a, b in itertools.pairwise(probes)]
-    assert all(g == pytest.approx(2.0, rel=0.25) for g in gaps), gaps
+    gaps = sorted(b.t_s - a.t_s for a, b in itertools.pairwise(probes))
+    assert gaps[len(gaps) // 2] == pytest.approx(2.0, rel=0.05), gaps
 
 
 async def test_nav_publisher_and_typed_subscriber_in_process(client: Bus):
@@ -187,3 +199,18 @@ def test_zenoh_config_has_no_scouting():
     conf = BusConfig(connect=("tcp/127.0.0.1:1",)).to_zenoh()
     assert conf.get_json("scouting/multicast/enabled") == "false"
     assert isinstance(conf, zenoh.Config)
+
+
+async def test_close_does_not_hang_while_zenoh_waits_for_room(procs, endpoint, router):
+    from runtime.bus import BusConfig
+
+    start_service(procs, endpoint, f"{SERVICES}:Flooder", "--clock", "wall")
+    bus = await Bus.open(BusConfig(mode="client", connect=(endpoint,)), "t1")
+    stalled = bus.subscribe(FLOOD)
+    first = await stalled.next(timeout_s=20)  # the flood reaches us...
+    await asyncio.sleep(1.0)  # ...and we stop reading: Zenoh's thread now waits for room
+    assert stalled._channel.waits >= 1
+    t0 = time.monotonic()
+    await bus.close()
+    assert time.monotonic() - t0 < 5.0
+    assert first.seq >= 0

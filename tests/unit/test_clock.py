@@ -1,0 +1,93 @@
+"""Mission clocks with a hand-driven monotonic clock: no sleeping, no timing."""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from runtime.clock import MAX_EXTRAPOLATION_S, FollowerClock, MasterClock
+
+
+class FakeTime:
+    def __init__(self) -> None:
+        self.t = 1000.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@settings(max_examples=50)
+@given(
+    speed=st.floats(0.5, 200),
+    delays=st.lists(st.floats(0, 0.02), min_size=5, max_size=60),
+)
+def test_follower_tracks_the_master_within_the_smallest_delay(speed, delays):
+    mono = FakeTime()
+    master = MasterClock(speed, monotonic=mono)
+    follower = FollowerClock(monotonic=mono)
+    previous = -1.0
+    for delay in delays:
+        tick = master.tick()
+        mono.t += delay  # in flight
+        follower.observe(tick)
+        truth = master.now()
+        est = follower.now()
+        assert est <= truth + 1e-9
+        assert truth - est <= delay * speed + 1e-6
+        assert est >= previous
+        previous = est
+        mono.t += 0.05 - delay
+    # between ticks it runs on at the master's speed
+    a = follower.now()
+    mono.t += 0.1
+    assert follower.now() - a == pytest.approx(0.1 * speed, rel=1e-6)
+
+
+def test_follower_time_stops_without_ticks_and_resumes():
+    mono = FakeTime()
+    master = MasterClock(10.0, monotonic=mono)
+    follower = FollowerClock(monotonic=mono)
+    follower.observe(master.tick())
+    mono.t += 10.0
+    frozen = follower.now()
+    assert frozen == pytest.approx(MAX_EXTRAPOLATION_S * 10.0)
+    assert follower.stale
+    mono.t += 5.0
+    assert follower.now() == frozen
+    follower.observe(master.tick())
+    assert not follower.stale
+    assert follower.now() == pytest.approx(master.now())
+
+
+def test_follower_restarts_with_a_restarted_master():
+    mono = FakeTime()
+    follower = FollowerClock(monotonic=mono)
+    first = MasterClock(5.0, monotonic=mono)
+    for _ in range(10):
+        follower.observe(first.tick())
+        mono.t += 1.0
+    assert follower.now() > 40
+    second = MasterClock(5.0, monotonic=mono)  # seq and time start over
+    follower.observe(second.tick())
+    assert follower.now() == pytest.approx(0.0, abs=1e-6)
+    assert follower.resets == 1
+
+
+async def test_every_keeps_its_schedule_and_skips_overruns():
+    clock = MasterClock(500.0)
+    seen = []
+    async for due in clock.every(5.0):
+        seen.append(due)
+        if len(seen) == 3:
+            await asyncio.sleep(0.05)  # 25 mission s of work: five ticks overrun
+        if len(seen) == 6:
+            break
+    gaps = [b - a for a, b in itertools.pairwise(seen)]
+    assert all(g == pytest.approx(5.0) or g >= 25.0 for g in gaps)
+    assert any(g >= 25.0 for g in gaps)
+    assert clock.missed_ticks >= 4
+    assert all((d - seen[0]) % 5.0 == pytest.approx(0.0, abs=1e-9) for d in seen)
