@@ -68,7 +68,8 @@ def cmd_service(args: argparse.Namespace) -> int:
     config = ServiceConfig(
         name=name,
         vehicle=args.vehicle,
-        bus=BusConfig(mode="client", connect=tuple(args.connect or [DEFAULT_ENDPOINT])),
+        bus=BusConfig(mode="client", connect=tuple(args.connect or [DEFAULT_ENDPOINT]),
+                      connect_timeout_s=args.connect_timeout),
         clock=args.clock,
         log_level=args.log_level,
         supervised=args.supervised,
@@ -105,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--list", action="store_true", help="list the installed services")
     s.add_argument("--connect", action="append", metavar="ENDPOINT",
                    help=f"router to join (default {DEFAULT_ENDPOINT}); repeatable")
+    s.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="give up joining the router after S seconds (default 10)")
     s.add_argument("--vehicle", default="auv1", help="vehicle namespace (default auv1)")
     s.add_argument("--name", dest="instance", help="instance name (default: the service's)")
     s.add_argument("--clock", choices=["sim", "wall"], default="sim",
