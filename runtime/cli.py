@@ -77,6 +77,31 @@ def cmd_service(args: argparse.Namespace) -> int:
     return asyncio.run(serve(cls, params, config))
 
 
+def cmd_frontseat(args: argparse.Namespace) -> int:
+    from runtime import plugins
+    from runtime.bus import BusConfig
+    from runtime.runner import ServiceConfig, serve
+    from schemas.scenario import Scenario
+
+    try:
+        scenario = load_yaml(Scenario, args.scenario)
+    except FileError as exc:
+        return _fail(str(exc))
+    if args.speed <= 0:
+        return _fail(f"--speed must be positive, got {args.speed:g}")
+    cls = plugins.load("frontseat")
+    params = cls.Params.model_validate(
+        {"scenario": scenario, "speed": args.speed, "timeline": args.timeline}
+    )
+    if args.connect:
+        bus = BusConfig(mode="client", connect=tuple(args.connect))
+    else:  # alone: it is its own router
+        bus = BusConfig(mode="router", listen=tuple(args.listen or [DEFAULT_ENDPOINT]))
+    config = ServiceConfig(name="frontseat", vehicle=args.vehicle, bus=bus, clock="wall",
+                           log_level=args.log_level)
+    return asyncio.run(serve(cls, params, config))
+
+
 def cmd_launch(args: argparse.Namespace) -> int:
     from runtime.launch import launch
 
@@ -117,6 +142,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
     s.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(func=cmd_service)
+
+    f = sub.add_parser("frontseat", help="run the simulated frontseat until it is back on the "
+                       "surface")
+    f.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML")
+    f.add_argument("--speed", type=float, default=50.0, metavar="K",
+                   help="simulation speed factor (default 50; 1 is real time)")
+    f.add_argument("--timeline", metavar="FILE", help="write the mode changes here as JSON")
+    f.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help="join this router instead of opening one; repeatable")
+    f.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help=f"where its own router listens (default {DEFAULT_ENDPOINT})")
+    f.add_argument("--vehicle", default="auv1")
+    f.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    f.set_defaults(func=cmd_frontseat)
 
     la = sub.add_parser("launch", help="start what a launch file names, supervised, until Ctrl-C")
     la.add_argument("file", help="launch file (YAML)")

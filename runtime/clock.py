@@ -51,7 +51,8 @@ class Clock(ABC):
 
     @abstractmethod
     async def sleep_until(self, t_s: float) -> None:
-        """Return once mission time has reached t_s."""
+        """Return once mission time has reached t_s. Always yields to the event loop, even
+        when t_s is past, so a loop that runs behind its schedule cannot starve the others."""
 
     async def sleep(self, dt_s: float) -> None:
         await self.sleep_until(self.now() + dt_s)
@@ -89,9 +90,7 @@ class WallClock(Clock):
         return time.time()
 
     async def sleep_until(self, t_s: float) -> None:
-        delay = t_s - time.time()
-        if delay > 0:
-            await asyncio.sleep(delay)
+        await asyncio.sleep(max(t_s - time.time(), 0.0))
 
 
 class MasterClock(Clock):
@@ -117,13 +116,18 @@ class MasterClock(Clock):
         return self._t0 + (self._mono() - self._m0) * self._speed
 
     async def sleep_until(self, t_s: float) -> None:
-        delay = (t_s - self.now()) / self._speed
-        if delay > 0:
-            await asyncio.sleep(delay)
+        await asyncio.sleep(max((t_s - self.now()) / self._speed, 0.0))
 
-    def tick(self) -> ClockTick:
+    def rebase(self, t_s: float) -> None:
+        """Make `t_s` the mission time now: for an owner that fell behind its own pace."""
+        self._t0 = t_s
+        self._m0 = self._mono()
+
+    def tick(self, t_s: float | None = None) -> ClockTick:
+        """The tick to publish: this clock's time, or the owner's own `t_s`."""
         self._seq += 1
-        return ClockTick(t_s=max(self.now(), 0.0), speed=self._speed, seq=self._seq)
+        t = self.now() if t_s is None else t_s
+        return ClockTick(t_s=max(t, 0.0), speed=self._speed, seq=self._seq)
 
 
 class FollowerClock(Clock):
@@ -203,6 +207,7 @@ class FollowerClock(Clock):
 
     async def sleep_until(self, t_s: float) -> None:
         await self.wait_ready()
+        await asyncio.sleep(0)
         while True:
             remaining = t_s - self.now()
             if remaining <= 0:

@@ -53,6 +53,7 @@ class _Health:
         self.host = socket.gethostname()
 
     def record(self, bus: Bus, clock: Clock, ctx: Context | None) -> Health:
+        clock = ctx.clock if ctx is not None else clock
         return Health(
             service=self.name, state=self.state, pid=os.getpid(), host=self.host,
             uptime_s=time.monotonic() - self.started,
@@ -137,7 +138,8 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     except asyncio.CancelledError:
         return EXIT_OK
 
-    clock: Clock = FollowerClock() if config.clock == "sim" else WallClock()
+    follow = config.clock == "sim" and not service_cls.owns_clock
+    clock: Clock = FollowerClock() if follow else WallClock()
     logging_setup.set_mission_time(lambda: clock.now() if clock.ready else None)
     ctx_ref: list[Context] = []
     token = bus.declare_presence(config.name)

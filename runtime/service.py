@@ -8,10 +8,12 @@ declare, so a service's surface is exactly what its class says.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar, TypeVar
 
 from runtime.bus import Bus, Publisher, Queryable, Subscription
 from runtime.clock import Clock
+from runtime.log import set_mission_time
 from schemas.base import Message, Model
 from schemas.topics import QueryTopic, Topic
 
@@ -42,6 +44,13 @@ class Context:
         self._reads = {t.name for t in service.reads}
         self._writes = {t.name for t in service.writes}
         self._service = service.__name__
+
+    def use_clock(self, clock: Clock, now: Callable[[], float] | None = None) -> None:
+        """For the clock's owner: make `clock` the mission clock of this process; its logs
+        and health records are stamped with `now()` (default: the clock's time)."""
+        self.clock = clock
+        stamp = now or clock.now
+        set_mission_time(lambda: stamp() if clock.ready else None)
 
     def _check(self, topic: Topic | QueryTopic, declared: set[str], verb: str) -> None:
         if topic.name not in declared:
@@ -79,6 +88,9 @@ class Service:
     reads: ClassVar[tuple[Topic | QueryTopic, ...]] = ()
     #: Topics it publishes, and query topics it serves.
     writes: ClassVar[tuple[Topic | QueryTopic, ...]] = ()
+    #: True for the one service that owns the mission clock (the frontseat): it is not made
+    #: to wait for a clock; it gets wall time until it calls `ctx.use_clock`.
+    owns_clock: ClassVar[bool] = False
 
     def __init__(self, ctx: Context, params: Any) -> None:
         self.ctx = ctx

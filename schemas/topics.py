@@ -92,10 +92,11 @@ NAV = Topic(
     "nav", "auv/{vehicle}/nav", "navigation state, 10 Hz mission time",
     NavState, Policy.LATEST, capacity=1, retained=1,
 )
-# Never retained: a stale setpoint must not be replayed to a frontseat that joins late.
+# Commands: never dropped, so every invalid one is counted; the frontseat still flies only
+# the newest. Never retained: a stale setpoint must not be replayed to a late frontseat.
 SETPOINT = Topic(
     "setpoint", "auv/{vehicle}/setpoint", "backseat setpoints; each supersedes the last",
-    Setpoint, Policy.LATEST, capacity=1,
+    Setpoint, Policy.LOSSLESS, capacity=256,
 )
 FRONTSEAT_STATUS = Topic(
     "frontseat_status", "auv/{vehicle}/frontseat/status", "mode, deadlines, setpoint counts",

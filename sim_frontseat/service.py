@@ -1,0 +1,169 @@
+"""The simulated frontseat as a service: it owns the mission clock and flies the vehicle.
+
+It steps the simulation at a fixed mission-time step, paced to `speed` times real time, and
+publishes the clock, navigation (10 Hz mission time), status, events and multibeam pings;
+it takes setpoints and commands from the backseat. When the vehicle is back on the surface
+it writes the timeline (design 4.4) and the service ends.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import time
+from pathlib import Path
+
+from pydantic import Field, model_validator
+
+from runtime.clock import MasterClock
+from runtime.service import Service
+from schemas.base import Model
+from schemas.files import FileError, load_yaml
+from schemas.frontseat import FrontseatCommand, Mode
+from schemas.nav import Setpoint
+from schemas.scenario import Scenario
+from schemas.topics import (
+    CLOCK,
+    FRONTSEAT_COMMAND,
+    FRONTSEAT_EVENT,
+    FRONTSEAT_STATUS,
+    MULTIBEAM,
+    NAV,
+    SETPOINT,
+)
+from sim_frontseat.simulation import Simulation
+
+TICK_PERIOD_WALL_S = 0.05  # clock ticks at 20 Hz wall, whatever the speed
+STATUS_PERIOD_S = 1.0  # mission time
+LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
+FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
+
+
+class FrontseatParams(Model):
+    scenario_file: str | None = Field(None, description="scenario YAML (design 4.2)")
+    scenario: Scenario | None = Field(None, description="the scenario itself, instead")
+    speed: float = Field(50.0, gt=0, description="speed factor; 1 is real time")
+    timeline: str | None = Field(None, description="where to write the timeline JSON")
+
+    @model_validator(mode="after")
+    def _one_scenario(self) -> FrontseatParams:
+        if (self.scenario is None) == (self.scenario_file is None):
+            raise ValueError("give exactly one of scenario_file and scenario")
+        if self.scenario is None:
+            try:
+                self.scenario = load_yaml(Scenario, self.scenario_file)
+            except FileError as exc:
+                raise ValueError(str(exc)) from None
+        return self
+
+
+def write_json_atomically(path: str | Path, data: object) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    tmp.replace(path)
+
+
+class SimFrontseat(Service):
+    name = "frontseat"
+    Params = FrontseatParams
+    owns_clock = True
+    reads = (SETPOINT, FRONTSEAT_COMMAND)
+    writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, MULTIBEAM)
+
+    async def run(self) -> None:
+        scenario = self.params.scenario
+        self.sim = Simulation(scenario)
+        self.clock = MasterClock(self.params.speed)
+        self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
+        self._setpoint: Setpoint | None = None
+        self._commands: list[FrontseatCommand] = []
+        self.setpoints = self.ctx.subscribe(SETPOINT)
+        commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
+        self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
+                      legs=len(self.sim.legs))
+        try:
+            async with asyncio.TaskGroup() as tg:
+                readers = [tg.create_task(self._read_setpoints()),
+                           tg.create_task(self._read_commands(commands))]
+                try:
+                    await self._fly()
+                finally:
+                    for r in readers:
+                        r.cancel()
+        finally:
+            if self.params.timeline:
+                timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
+                write_json_atomically(self.params.timeline, timeline)
+                self.log.info("timeline_written", path=self.params.timeline,
+                              entries=len(timeline))
+        await asyncio.sleep(FLUSH_WALL_S)
+
+    async def _read_setpoints(self) -> None:
+        async for sp in self.setpoints:
+            self._setpoint = sp  # the newest wins; applied at the next step
+
+    async def _read_commands(self, commands) -> None:
+        async for cmd in commands:
+            self._commands.append(cmd)
+
+    def _apply_inputs(self) -> None:
+        sim = self.sim
+        fs = sim.frontseat
+        for cmd in self._commands:
+            if cmd.kind == "request_control":
+                fs.on_request_control(sim.t, cmd.reason)
+            else:
+                fs.on_mission_done(sim.t, cmd.reason)
+        self._commands.clear()
+        if self._setpoint is not None:
+            sp, self._setpoint = self._setpoint, None
+            outcome = sim.setpoint(sp)
+            if outcome == "clamped":
+                self.log.debug("setpoint_clamped", depth_m=sp.depth_m, surge_mps=sp.surge_mps)
+
+    def _status(self):
+        status = self.sim.frontseat.status(self.sim.t)
+        # Setpoints the bus already refused (garbage, NaN, wrong schema) count as rejected.
+        status.setpoints_rejected += self.setpoints.counters.rejected_total
+        return status
+
+    async def _fly(self) -> None:
+        sim, clock = self.sim, self.clock
+        nav = self.ctx.publisher(NAV)
+        pings = self.ctx.publisher(MULTIBEAM)
+        events = self.ctx.publisher(FRONTSEAT_EVENT)
+        status = self.ctx.publisher(FRONTSEAT_STATUS)
+        ticks = self.ctx.publisher(CLOCK)
+        next_status = 0.0
+        ticks.put(clock.tick(sim.t))
+        last_tick_wall = time.monotonic()
+        status.put(self._status())
+        while sim.mode is not Mode.ENDED:
+            await clock.sleep_until(sim.t + sim.dt_s)
+            behind = clock.now() - (sim.t + sim.dt_s)
+            if behind > LAG_WARN_S:
+                self.log.warning("simulation_behind", behind_s=round(behind, 2),
+                                 speed=clock.speed)
+                clock.rebase(sim.t + sim.dt_s)
+            self._apply_inputs()
+            step = sim.step()
+            nav.put(step.nav)
+            if step.ping is not None:
+                pings.put(step.ping)
+            for ev in step.events:
+                events.put(ev)
+                self.log.info("frontseat_event", kind=ev.kind, mode=ev.mode.value,
+                              reason=ev.reason)
+            if step.events or sim.t >= next_status:
+                status.put(self._status())
+                next_status = sim.t + STATUS_PERIOD_S
+            # Ticks keep a wall-time rate, so followers stay in step even when it runs behind.
+            if time.monotonic() - last_tick_wall >= TICK_PERIOD_WALL_S:
+                ticks.put(clock.tick(sim.t))
+                last_tick_wall = time.monotonic()
+        ticks.put(clock.tick(sim.t))
+        self.ctx.detail = f"ended at t={sim.t:.1f} s"
+        self.log.info("frontseat_ended", t_s=round(sim.t, 1), pings=sim.pings)
