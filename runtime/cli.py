@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -64,6 +65,8 @@ def cmd_service(args: argparse.Namespace) -> int:
     except ValueError as exc:  # includes ValidationError
         detail = describe(exc) if isinstance(exc, ValidationError) else str(exc)
         return _fail(f"service {args.name}: params: {detail}")
+    if args.nice:
+        os.nice(args.nice)  # inherited by its worker processes too
     name = args.instance or cls.name or args.name.rsplit(":", 1)[-1].lower()
     config = ServiceConfig(
         name=name,
@@ -113,6 +116,24 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return asyncio.run(launch(spec, listen=args.listen))
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from runtime.run import DEFAULT_SCENARIO, run_mission
+
+    if args.speed <= 0:
+        return _fail(f"--speed must be positive, got {args.speed:g}")
+    logging_setup.configure(service="run", vehicle="auv1", level="warning")
+    try:
+        return asyncio.run(run_mission(
+            scenario_file=Path(args.scenario or DEFAULT_SCENARIO), speed=args.speed,
+            listen=args.listen, report_file=Path(args.report) if args.report else None,
+            plot_file=Path(args.plot) if args.plot else None,
+            log_file=Path(args.log) if args.log else None))
+    except FileError as exc:
+        return _fail(str(exc))
+
+
 def cmd_schemas(args: argparse.Namespace) -> int:
     from runtime.schema_export import write_schemas
 
@@ -125,6 +146,18 @@ def cmd_schemas(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="auv", description="auv-backseat: AUV backseat runtime")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("run", help="fly a whole simulated mission and report on it")
+    r.add_argument("--scenario", metavar="FILE",
+                   help="scenario YAML (default scenarios/paper-wreck.yaml, the paper's)")
+    r.add_argument("--speed", type=float, default=50.0, metavar="K",
+                   help="simulation speed factor (default 50; 1 is real time)")
+    r.add_argument("--report", metavar="FILE", help="write the mission report (JSON) here")
+    r.add_argument("--plot", metavar="FILE", help="draw the mission map (PNG) here")
+    r.add_argument("--log", metavar="FILE", help="the services' logs (default beside the report)")
+    r.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
+                   help=f"where the router listens (default {DEFAULT_ENDPOINT})")
+    r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("service", help="run one service in the foreground")
     s.add_argument("name", nargs="?", help="an installed service name, or package.module:Class")
@@ -140,6 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--param", action="append", metavar="KEY=VALUE", help="one parameter")
     s.add_argument("--params", metavar="JSON", help="parameters as a JSON object")
     s.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    s.add_argument("--nice", type=int, default=0, choices=range(20), metavar="N",
+                   help="lower this process's CPU priority by N (0-19)")
     s.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(func=cmd_service)
 

@@ -12,7 +12,6 @@ import asyncio
 import math
 import time
 from abc import ABC, abstractmethod
-from collections import deque
 from collections.abc import AsyncIterator, Callable
 
 from schemas.clock import ClockTick
@@ -20,8 +19,6 @@ from schemas.clock import ClockTick
 # A follower stops its time this long (wall) after the last tick: without its owner,
 # mission time stands still rather than running on by itself.
 MAX_EXTRAPOLATION_S = 2.0
-# Ticks over which a follower keeps the least-delayed estimate of the master's time.
-ESTIMATE_WINDOW = 20
 # Longest wall sleep between looks at the estimate.
 SLEEP_SLICE_S = 0.25
 # A tick this far (mission s) ahead of the estimate means the master's time jumped.
@@ -123,31 +120,35 @@ class MasterClock(Clock):
         self._t0 = t_s
         self._m0 = self._mono()
 
-    def tick(self, t_s: float | None = None) -> ClockTick:
-        """The tick to publish: this clock's time, or the owner's own `t_s`."""
+    def tick(self, t_s: float | None = None, paused: bool = False,
+             pace: float | None = None) -> ClockTick:
+        """The tick to publish: this clock's time, or the owner's own `t_s`; `pace` is the
+        speed the owner really keeps, when it is behind its own."""
         self._seq += 1
         t = self.now() if t_s is None else t_s
-        return ClockTick(t_s=max(t, 0.0), speed=self._speed, seq=self._seq)
+        speed = self._speed if pace is None else min(max(pace, 1e-3), self._speed)
+        return ClockTick(t_s=max(t, 0.0), speed=speed, seq=self._seq, paused=paused)
 
 
 class FollowerClock(Clock):
-    """Mission time estimated from the master's ticks.
+    """Mission time from the master's ticks.
 
-    Each tick says the master's time when it was sent; it arrives a little later, so the
-    estimate keeps, over the last few ticks, the one that implies the latest time (the
-    least-delayed tick). Between ticks time runs on at the master's speed; it never goes
-    backwards except when the master itself restarted.
+    Each tick says the master's time when it was sent and how fast that time runs (the
+    master reports the pace it really keeps, which is below its nominal speed when it falls
+    behind). Between ticks time runs on at that pace from the newest tick, for at most
+    MAX_EXTRAPOLATION_S. A tick that arrives late would pull the estimate back: time then
+    holds still until it is caught up, so it never goes backwards, except when the master
+    itself restarted.
     """
 
     def __init__(self, monotonic: Callable[[], float] = time.monotonic) -> None:
         self._mono = monotonic
         self._speed = 1.0
-        self._offsets: deque[float] = deque(maxlen=ESTIMATE_WINDOW)
-        self._offset = 0.0  # mission time = offset + monotonic * speed
-        self._last_tick_mono = -math.inf
-        self._last_tick_t = 0.0
+        self._anchor_t = 0.0  # the newest tick's time...
+        self._anchor_mono = -math.inf  # ...and when it arrived
         self._last_seq = -1
         self._last_now = -math.inf
+        self._paused = False
         self._ready = asyncio.Event()
         self._changed = asyncio.Event()
         self.resets = 0
@@ -166,30 +167,21 @@ class FollowerClock(Clock):
     @property
     def stale(self) -> bool:
         """No tick for MAX_EXTRAPOLATION_S wall seconds: mission time has stopped."""
-        return self._mono() - self._last_tick_mono > MAX_EXTRAPOLATION_S
+        return self._mono() - self._anchor_mono > MAX_EXTRAPOLATION_S
 
     def observe(self, tick: ClockTick) -> None:
         m = self._mono()
-        candidate = tick.t_s - m * tick.speed
-        restarted = tick.seq < self._last_seq or tick.speed != self._speed
-        if self.ready and not restarted:
-            estimate = self._offset + m * self._speed
-            # Late ticks are normal (network, busy loops); a tick ahead of the estimate is not.
-            restarted = tick.t_s - estimate > RESET_THRESHOLD_S
         was_stale = self.ready and self.stale
-        if restarted or not self.ready:
-            if self.ready:
-                self.resets += 1
-            self._offsets.clear()
-            self._speed = tick.speed
-            self._last_now = -math.inf
-        self._offsets.append(candidate)
-        self._offset = max(self._offsets)
-        self._last_tick_mono = m
-        self._last_tick_t = tick.t_s
-        self._last_seq = tick.seq
-        if not self.ready:
-            self._ready.set()
+        restarted = self.ready and (tick.seq < self._last_seq
+                                    or tick.t_s - self.now() > RESET_THRESHOLD_S)
+        if restarted and not self._paused:
+            self.resets += 1
+        if restarted or tick.paused or self._paused:
+            self._last_now = -math.inf  # the master's word goes, even backwards
+        self._paused = tick.paused
+        self._speed = tick.speed
+        self._anchor_t, self._anchor_mono, self._last_seq = tick.t_s, m, tick.seq
+        self._ready.set()
         if was_stale:
             self._changed.set()
             self._changed = asyncio.Event()
@@ -197,11 +189,10 @@ class FollowerClock(Clock):
     def now(self) -> float:
         if not self.ready:
             return 0.0
-        m = self._mono()
-        m = min(m, self._last_tick_mono + MAX_EXTRAPOLATION_S)
-        t = max(self._offset + m * self._speed, self._last_tick_t)
-        if t < self._last_now:
-            t = self._last_now
+        if self._paused:
+            return self._anchor_t
+        m = min(self._mono(), self._anchor_mono + MAX_EXTRAPOLATION_S)
+        t = max(self._anchor_t + (m - self._anchor_mono) * self._speed, self._last_now)
         self._last_now = t
         return t
 
@@ -214,6 +205,9 @@ class FollowerClock(Clock):
                 return
             if self.stale:
                 await self._changed.wait()  # time stands still until the master is back
+                continue
+            if self._paused:
+                await asyncio.sleep(SLEEP_SLICE_S)  # until the mission starts
                 continue
             # In slices, so that a restarted or re-timed master is noticed soon.
             await asyncio.sleep(min(remaining / self._speed, SLEEP_SLICE_S))

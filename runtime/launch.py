@@ -42,6 +42,8 @@ def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -
            "--supervised"]
     for ep in spec.connect or connect:
         cmd += ["--connect", ep]
+    if spec.nice:
+        cmd += ["--nice", str(spec.nice)]
     return cmd
 
 
@@ -78,6 +80,7 @@ class Supervisor:
         self.log = structlog.get_logger("launch")
         self.children = [Child(spec) for spec in launch.services]
         self.finished = asyncio.Event()  # an `ends_launch` service exited on its own
+        self.router_ready = asyncio.Event()  # the router listens: clients may join
         self.finish_status = 0
         self._stopping = False
 
@@ -97,6 +100,7 @@ class Supervisor:
                 self.log.error("router_failed", error=str(exc))
                 return EXIT_CONFIG
             self.log.info("router_listening", endpoints=self.listen)
+        self.router_ready.set()
         try:
             async with asyncio.TaskGroup() as tg:
                 if router is not None:

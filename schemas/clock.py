@@ -13,3 +13,4 @@ class ClockTick(Message):
     t_s: float = Field(ge=0, description="mission time, s")
     speed: float = Field(gt=0, description="mission seconds per wall second (1 is real time)")
     seq: int = Field(ge=0, description="tick counter, to spot a restarted clock")
+    paused: bool = Field(False, description="time stands at t_s (the mission has not started)")

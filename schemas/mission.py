@@ -1,12 +1,15 @@
-"""The mission handler's progress."""
+"""The mission handler's progress, and what the backseat knows of its mission."""
 
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Message
+from schemas.base import Message, Model
+from schemas.detection import DetectionReport
+from schemas.scenario import FrontseatSpec, Inspection, Multibeam, Scenario, Survey, VehicleSpec
 
 
 class Phase(StrEnum):
@@ -29,3 +32,45 @@ class MissionStatus(Message):
     subareas_skipped: int = Field(default=0, ge=0)
     current: str | None = Field(default=None, description="label of the subarea being flown")
     detail: str = Field(default="", max_length=500)
+
+
+class MissionSpec(Model):
+    """What the backseat knows of its mission: the vehicle, the programmed survey, the sonar
+    and the inspection settings. Never the ground truth (the seabed, the targets): those it
+    must find."""
+
+    vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
+    survey: Survey = Field(default_factory=Survey)
+    multibeam: Multibeam = Field(default_factory=Multibeam)
+    inspection: Inspection = Field(default_factory=Inspection)
+    frontseat: FrontseatSpec = Field(default_factory=FrontseatSpec)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> MissionSpec:
+        return cls(vehicle=scenario.vehicle, survey=scenario.survey,
+                   multibeam=scenario.multibeam, inspection=scenario.inspection,
+                   frontseat=scenario.frontseat)
+
+
+Point3 = tuple[float, float, float]
+
+
+class SubareaState(Model):
+    """One inspection pass or gap fill, and how far the mission has got with it."""
+
+    label: str
+    kind: Literal["inspect", "fill"]
+    ref_id: int
+    lines: list[tuple[Point3, Point3]] = Field(description="straight lines to fly, in order")
+    status: Literal["pending", "planned", "done", "skipped"] = "pending"
+    reason: str = ""
+    path_ids: list[str] = Field(default_factory=list, description="the follower paths of it")
+
+
+class MissionCheckpoint(Model):
+    """The mission handler's progress on disk, so that a restarted handler carries on."""
+
+    handover_t_s: float | None = None
+    detection: DetectionReport | None = None
+    subareas: list[SubareaState] = Field(default_factory=list)
+    mission_done: bool = False

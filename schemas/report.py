@@ -66,6 +66,14 @@ class Timings(Model):
     speed: float
 
 
+class Following(Model):
+    """How closely the follower kept to its paths (an addition to design 4.3)."""
+
+    cross_track_rms_m: float
+    cross_track_max_m: float
+    samples: int
+
+
 class MissionReport(Model):
     scenario: str
     result: Literal["completed", "loiter_timeout", "aborted"]
@@ -81,3 +89,4 @@ class MissionReport(Model):
     limits: Limits
     timings: Timings
     timeline: list[TimelineEntry]
+    following: Following | None = None

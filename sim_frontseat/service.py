@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import time
-from pathlib import Path
+from collections import deque
 
 from pydantic import Field, model_validator
 
 from runtime.clock import MasterClock
+from runtime.files import write_atomically
 from runtime.service import Service
 from schemas.base import Model
 from schemas.files import FileError, load_yaml
@@ -35,6 +35,7 @@ from schemas.topics import (
 from sim_frontseat.simulation import Simulation
 
 TICK_PERIOD_WALL_S = 0.05  # clock ticks at 20 Hz wall, whatever the speed
+PACE_TICKS = 20  # the pace published is measured over this many ticks (a second)
 STATUS_PERIOD_S = 1.0  # mission time
 LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
 FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
@@ -45,6 +46,10 @@ class FrontseatParams(Model):
     scenario: Scenario | None = Field(None, description="the scenario itself, instead")
     speed: float = Field(50.0, gt=0, description="speed factor; 1 is real time")
     timeline: str | None = Field(None, description="where to write the timeline JSON")
+    wait_for: list[str] = Field(
+        default_factory=list, description="services to wait for on the surface before diving")
+    wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
+    settle_s: float = Field(1.0, ge=0, description="after they are up: time to subscribe, wall s")
 
     @model_validator(mode="after")
     def _one_scenario(self) -> FrontseatParams:
@@ -56,14 +61,6 @@ class FrontseatParams(Model):
             except FileError as exc:
                 raise ValueError(str(exc)) from None
         return self
-
-
-def write_json_atomically(path: str | Path, data: object) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    tmp.replace(path)
 
 
 class SimFrontseat(Service):
@@ -82,6 +79,8 @@ class SimFrontseat(Service):
         self._commands: list[FrontseatCommand] = []
         self.setpoints = self.ctx.subscribe(SETPOINT)
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
+        await self._wait_for_crew()
+        self.clock.rebase(0.0)
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
                       legs=len(self.sim.legs))
         try:
@@ -96,10 +95,47 @@ class SimFrontseat(Service):
         finally:
             if self.params.timeline:
                 timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
-                write_json_atomically(self.params.timeline, timeline)
+                write_atomically(self.params.timeline, json.dumps(timeline, indent=1) + "\n")
                 self.log.info("timeline_written", path=self.params.timeline,
                               entries=len(timeline))
         await asyncio.sleep(FLUSH_WALL_S)
+
+    async def _wait_for_crew(self) -> None:
+        """On the surface at t = 0, the clock paused, until the named services are up and
+        have had time to subscribe: a backseat that misses the first pings misses data."""
+        p = self.params
+        if not p.wait_for:
+            return
+        ticks = self.ctx.publisher(CLOCK)
+        missing = set(p.wait_for)
+
+        async def watch() -> None:
+            presence = self.ctx.bus.watch_presence()
+            try:
+                async for change in presence:
+                    if change.alive:
+                        missing.discard(change.service)
+                    if not missing:
+                        return
+            finally:
+                presence.close()
+
+        async def pause_ticks() -> None:
+            while True:
+                ticks.put(self.clock.tick(0.0, paused=True))
+                await asyncio.sleep(TICK_PERIOD_WALL_S)
+
+        self.log.info("waiting_for_services", services=sorted(missing))
+        async with asyncio.TaskGroup() as tg:
+            ticking = tg.create_task(pause_ticks())
+            try:
+                await asyncio.wait_for(watch(), p.wait_timeout_s)
+                await asyncio.sleep(p.settle_s)
+            except TimeoutError:
+                self.log.warning("services_missing", services=sorted(missing),
+                                 waited_s=p.wait_timeout_s)
+            finally:
+                ticking.cancel()
 
     async def _read_setpoints(self) -> None:
         async for sp in self.setpoints:
@@ -140,6 +176,8 @@ class SimFrontseat(Service):
         next_status = 0.0
         ticks.put(clock.tick(sim.t))
         last_tick_wall = time.monotonic()
+        # (wall, mission) at recent ticks: the pace really kept, which the followers run by.
+        paces: deque[tuple[float, float]] = deque([(last_tick_wall, sim.t)], maxlen=PACE_TICKS)
         status.put(self._status())
         while sim.mode is not Mode.ENDED:
             await clock.sleep_until(sim.t + sim.dt_s)
@@ -161,9 +199,13 @@ class SimFrontseat(Service):
                 status.put(self._status())
                 next_status = sim.t + STATUS_PERIOD_S
             # Ticks keep a wall-time rate, so followers stay in step even when it runs behind.
-            if time.monotonic() - last_tick_wall >= TICK_PERIOD_WALL_S:
-                ticks.put(clock.tick(sim.t))
-                last_tick_wall = time.monotonic()
+            now = time.monotonic()
+            if now - last_tick_wall >= TICK_PERIOD_WALL_S:
+                (w0, t0) = paces[0]
+                pace = (sim.t - t0) / (now - w0) if now - w0 > 0.1 else None
+                ticks.put(clock.tick(sim.t, pace=pace))
+                paces.append((now, sim.t))
+                last_tick_wall = now
         ticks.put(clock.tick(sim.t))
         self.ctx.detail = f"ended at t={sim.t:.1f} s"
         self.log.info("frontseat_ended", t_s=round(sim.t, 1), pings=sim.pings)

@@ -91,3 +91,18 @@ async def test_every_keeps_its_schedule_and_skips_overruns():
     assert any(g >= 25.0 for g in gaps)
     assert clock.missed_ticks >= 4
     assert all((d - seen[0]) % 5.0 == pytest.approx(0.0, abs=1e-9) for d in seen)
+
+
+def test_a_paused_clock_stands_still_then_runs_from_where_it_stood():
+    mono = FakeTime()
+    master = MasterClock(20.0, monotonic=mono)
+    follower = FollowerClock(monotonic=mono)
+    for _ in range(30):
+        follower.observe(master.tick(0.0, paused=True))
+        mono.t += 0.05
+        assert follower.now() == 0.0
+    master.rebase(0.0)
+    follower.observe(master.tick())
+    mono.t += 1.0
+    assert follower.now() == pytest.approx(20.0, abs=1e-6)
+    assert follower.resets == 0

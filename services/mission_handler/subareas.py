@@ -1,0 +1,119 @@
+"""From what the detector found to what the vehicle must fly: inspection passes and lanes.
+
+A target is inspected by one straight pass along its long axis at `target_clearance` above
+its highest point, long enough to be level and on line before the target and after it. A gap
+is filled with lanes at the survey depth along its long axis, spaced from the swath width at
+the altitude there (the shallowest seabed under the gap, so the narrowest swath), so that the
+swaths overlap across the whole gap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemas.bathymetry import BathymetryModel
+from schemas.detection import CoverageGap, DetectedTarget
+from schemas.geometry import as_polygon, sample_inside
+from schemas.mission import MissionSpec
+
+Point3 = tuple[float, float, float]
+
+MIN_DEPTH_M = 1.0  # never plan a pass shallower than this
+LANE_OVERLAP = 0.2  # of the swath width, between neighbouring fill lanes
+EDGE_MARGIN_M = 5.0  # lanes reach this far past a gap's ends
+
+
+@dataclass(frozen=True)
+class Subarea:
+    """Something to fly: one or more straight lines, in order."""
+
+    label: str  # "inspect:<target id>" or "fill:<gap id>"
+    kind: str  # "inspect" or "fill"
+    ref_id: int
+    lines: tuple[tuple[Point3, Point3], ...]
+
+    def reversed(self) -> Subarea:
+        """The same lines flown from the other end: last first, each backwards."""
+        return Subarea(self.label, self.kind, self.ref_id,
+                       tuple((b, a) for a, b in reversed(self.lines)))
+
+    @property
+    def entry(self) -> Point3:
+        return self.lines[0][0]
+
+    @property
+    def exit(self) -> Point3:
+        return self.lines[-1][1]
+
+
+def line_heading(line: tuple[Point3, Point3]) -> float:
+    (n0, e0, _), (n1, e1, _) = line
+    return math.atan2(e1 - e0, n1 - n0) % (2 * math.pi)
+
+
+def lead_m(spec: MissionSpec) -> float:
+    """Straight and level this far before and after what is being looked at: the vehicle's
+    depth loop settles within a few of its turn radii."""
+    return max(3.0 * spec.vehicle.min_turn_radius, 40.0)
+
+
+def inspection(target: DetectedTarget, spec: MissionSpec) -> Subarea:
+    depth = max(target.top_depth_m - spec.inspection.target_clearance, MIN_DEPTH_M)
+    half = target.size_m[0] / 2 + lead_m(spec)
+    dn, de = math.cos(target.yaw_rad), math.sin(target.yaw_rad)
+    n, e = target.center_m
+    a = (n - half * dn, e - half * de, depth)
+    b = (n + half * dn, e + half * de, depth)
+    return Subarea(f"inspect:{target.id}", "inspect", target.id, ((a, b),))
+
+
+def swath_width_m(altitude_m: float, swath_deg: float) -> float:
+    return 2.0 * max(altitude_m, 0.0) * math.tan(math.radians(swath_deg) / 2)
+
+
+def fill_lanes(gap: CoverageGap, spec: MissionSpec, bathymetry: BathymetryModel | None) -> Subarea:
+    poly = as_polygon(gap.polygon_m)
+    pts = sample_inside(poly, max(min(np.ptp(poly, axis=0).min() / 10, 2.0), 0.25))
+    center = pts.mean(axis=0)
+    # The long axis: the principal direction of the points inside the gap.
+    cov = np.cov((pts - center).T) if len(pts) > 2 else np.eye(2)
+    evals, evecs = np.linalg.eigh(cov)
+    axis = evecs[:, int(np.argmax(evals))]
+    across = np.array([-axis[1], axis[0]])
+    along_c = (pts - center) @ axis
+    across_c = (pts - center) @ across
+    depth = spec.survey.depth
+    if bathymetry is not None:
+        seabed = float(np.min(bathymetry.depth_at(pts[:, 0], pts[:, 1])))
+    else:  # no model: assume the shallowest the survey allowed
+        seabed = depth + spec.vehicle.min_altitude
+    swath = swath_width_m(seabed - depth, spec.multibeam.swath)
+    spacing = max(swath * (1.0 - LANE_OVERLAP), 1.0)
+    width = float(np.ptp(across_c)) if len(pts) > 1 else 0.0
+    count = max(1, math.ceil(width / spacing - 1e-9))
+    first = float(across_c.min()) + (width - (count - 1) * spacing) / 2
+    lo = float(along_c.min()) - EDGE_MARGIN_M - lead_m(spec)
+    hi = float(along_c.max()) + EDGE_MARGIN_M + lead_m(spec)
+    lines = []
+    for k in range(count):
+        off = center + (first + k * spacing) * across
+        a, b = off + lo * axis, off + hi * axis
+        if k % 2:
+            a, b = b, a
+        lines.append(((float(a[0]), float(a[1]), depth), (float(b[0]), float(b[1]), depth)))
+    return Subarea(f"fill:{gap.id}", "fill", gap.id, tuple(lines))
+
+
+def subareas(targets: list[DetectedTarget], gaps: list[CoverageGap], spec: MissionSpec,
+             bathymetry: BathymetryModel | None) -> list[Subarea]:
+    return ([inspection(t, spec) for t in targets]
+            + [fill_lanes(g, spec, bathymetry) for g in gaps])
+
+
+def densify(a: Point3, b: Point3, spacing_m: float = 1.0) -> np.ndarray:
+    """Points from a to b, no more than spacing_m apart."""
+    n = max(2, math.ceil(math.dist(a, b) / spacing_m) + 1)
+    return np.linspace(np.asarray(a, float), np.asarray(b, float), n)

@@ -1,0 +1,1 @@
+"""The path follower: flies paths with integral line-of-sight guidance, sends setpoints."""
