@@ -16,12 +16,24 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/auv run --report out/report.json --plot out/map.png
+	@echo "report: out/report.json   map: out/map.png"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
-bench: $(STAMP)
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
+# Open3D (bench/detector.py) also needs Debian's libusb-1.0-0.
+bench: $(BENCH_STAMP)
 	$(BIN)/python bench/bus.py
+	$(BIN)/python bench/frontseat.py
+	$(BIN)/python bench/detector.py
+	$(BIN)/python bench/planner.py
+	$(BIN)/python bench/mission.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

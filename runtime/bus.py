@@ -114,15 +114,16 @@ class Publisher(Generic[M]):
 class Subscription(Generic[M]):
     """An `async for` stream of validated messages on a topic (or all its instances)."""
 
-    def __init__(self, bus: Bus, topic: Topic[M], key: str) -> None:
+    def __init__(self, bus: Bus, topic: Topic[M], key: str, *, policy: Policy | None = None,
+                 capacity: int | None = None) -> None:
         self.topic = topic
         self.key = key
         self._log = bus.rejections
         wildcard = "*" in key
         self._channel: Channel[zenoh.Sample, tuple[str, M]] = Channel(
             bus.loop,
-            policy=topic.policy,
-            capacity=topic.capacity,
+            policy=policy or topic.policy,
+            capacity=capacity or topic.capacity,
             counters=bus._counters(key, "in"),
             decode=self._decode,
             # Only wildcard subscriptions pay for the sample's own key.
@@ -389,9 +390,15 @@ class Bus:
             pub = self._publishers[key] = Publisher(self, topic, key)
         return pub
 
-    def subscribe(self, topic: Topic[M], **parts: str) -> Subscription[M]:
-        """Subscribe to a topic; key parts left out (e.g. `service`) match every instance."""
-        return Subscription(self, topic, self._key(topic, parts))
+    def subscribe(self, topic: Topic[M], *, policy: Policy | None = None,
+                  capacity: int | None = None, **parts: str) -> Subscription[M]:
+        """Subscribe to a topic; key parts left out (e.g. `service`) match every instance.
+
+        `policy` and `capacity` override the topic's for this subscriber alone: a recorder
+        wants every sample of a stream the others only need the newest of.
+        """
+        return Subscription(self, topic, self._key(topic, parts), policy=policy,
+                            capacity=capacity)
 
     # -- queries ---------------------------------------------------------------------------
 

@@ -40,6 +40,7 @@ from schemas.topics import (
     MULTIBEAM,
     NAV,
     PATH_PROGRESS,
+    Policy,
 )
 
 TRAJECTORY_PERIOD_S = 1.0  # mission time between trajectory rows
@@ -90,7 +91,9 @@ class MissionRecorder:
         """Listen until cancelled."""
         self.presence = self.bus.declare_presence("recorder")
         subs = {
-            "nav": self.bus.subscribe(NAV), "pings": self.bus.subscribe(MULTIBEAM),
+            # Every navigation sample, not the newest: the trajectory is at 1 Hz without gaps.
+            "nav": self.bus.subscribe(NAV, policy=Policy.LOSSLESS, capacity=4096),
+            "pings": self.bus.subscribe(MULTIBEAM),
             "events": self.bus.subscribe(FRONTSEAT_EVENT),
             "status": self.bus.subscribe(FRONTSEAT_STATUS),
             "detection": self.bus.subscribe(DETECTION),
@@ -116,7 +119,7 @@ class MissionRecorder:
     def _on_nav(self, nav: NavState) -> None:
         self.nav = nav
         self.flown.add(nav)
-        if nav.t_s >= self._last_row_t + TRAJECTORY_PERIOD_S:
+        if nav.t_s >= self._last_row_t + TRAJECTORY_PERIOD_S - 1e-6:
             self._last_row_t = nav.t_s
             self._row(nav)
 
@@ -177,7 +180,8 @@ class MissionRecorder:
         return "aborted", f"the run was stopped before the vehicle was back on the surface{where}"
 
     def report(self, *, wall_s: float, speed: float,
-               timeline: list[TimelineEntry] | None = None) -> MissionReport:
+               timeline: list[TimelineEntry] | None = None,
+               trajectory: list | None = None) -> MissionReport:
         if self.nav is not None and (not self.trajectory or self.trajectory[-1][0] < self.nav.t_s):
             self._row(self.nav)
         result, reason = self.outcome()
@@ -207,7 +211,8 @@ class MissionRecorder:
         final = self.coverage.percent()
         return MissionReport(
             scenario=self.scenario.name, result=result, reason=reason, handover=handover,
-            targets=targets, gaps=gaps, plan=plan, trajectory=self.trajectory,
+            targets=targets, gaps=gaps, plan=plan,
+            trajectory=trajectory if trajectory else self.trajectory,
             coverage=Coverage(survey_pct=round(self.survey_coverage.percent(), 3),
                               final_pct=round(final, 3)),
             limits=Limits(max_vertical_speed=round(self.flown.max_vertical_speed, 4),

@@ -10,6 +10,7 @@ and errors also reach the terminal.
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 import signal
 import sys
@@ -51,6 +52,7 @@ def configure_services(launch: LaunchFile, scenario: Scenario, scenario_file: Pa
     extra: dict[str, dict[str, Any]] = {
         "frontseat": {"scenario_file": str(scenario_file.resolve()), "speed": speed,
                       "timeline": str(run_dir / f"{name}.timeline.json"),
+                      "trajectory": str(run_dir / f"{name}.trajectory.json"),
                       "wait_for": [*others, "recorder"]},
         "detector": {"mission": mission},
         "mission": {"mission": mission, "checkpoint": str(run_dir / f"{name}.checkpoint.json")},
@@ -135,7 +137,9 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
     checkpoint = run_dir / f"{scenario.name}.checkpoint.json"
     checkpoint.unlink(missing_ok=True)  # a new mission: never resume an old one
     timeline_file = run_dir / f"{scenario.name}.timeline.json"
-    timeline_file.unlink(missing_ok=True)
+    trajectory_file = run_dir / f"{scenario.name}.trajectory.json"
+    for old in (timeline_file, trajectory_file):
+        old.unlink(missing_ok=True)
     log_file = log_file or run_dir / f"{scenario.name}.log"
     launch = configure_services(launch, scenario, scenario_file, speed, run_dir)
     progress = Progress(out)
@@ -189,9 +193,14 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
         progress.show(rec)
         progress.done()
         await bus.close()
+    # The frontseat's own files are the vehicle's record; what was heard on the bus serves
+    # when they are missing (a run stopped early).
     timeline = (Timeline.model_validate_json(timeline_file.read_text()).root
                 if timeline_file.exists() else None)
-    report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline)
+    trajectory = (json.loads(trajectory_file.read_text()) if trajectory_file.exists()
+                  else None)
+    report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,
+                        trajectory=trajectory)
     if stopped:
         report = report.model_copy(update={"result": "aborted",
                                            "reason": f"stopped by {stopped[0]}"})

@@ -81,3 +81,42 @@ def sample_inside(poly: np.ndarray, spacing_m: float) -> np.ndarray:
     gn, ge = gn.ravel(), ge.ravel()
     keep = contains(poly, gn, ge)
     return np.vstack([poly, np.column_stack([gn[keep], ge[keep]])])
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Corners (H, 2) of the convex hull, counter-clockwise (Andrew's monotone chain)."""
+    pts = np.unique(np.asarray(points, dtype=float), axis=0)
+    if len(pts) < 3:
+        return pts
+
+    def turn(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    def half(seq: np.ndarray) -> list[np.ndarray]:
+        chain: list[np.ndarray] = []
+        for p in seq:
+            while len(chain) >= 2 and turn(chain[-2], chain[-1], p) <= 0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def narrowest_direction(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """(unit vector u, width): the direction along which the points' extent across, the
+    width, is smallest. The narrowest strip has a side on a hull edge, so only those are
+    tried."""
+    hull = convex_hull(points)
+    if len(hull) < 3:
+        d = hull[-1] - hull[0] if len(hull) == 2 else np.array([1.0, 0.0])
+        n = float(np.linalg.norm(d))
+        return (d / n if n > 0 else np.array([1.0, 0.0])), 0.0
+    edges = np.roll(hull, -1, axis=0) - hull
+    dirs = edges / np.linalg.norm(edges, axis=1)[:, None]
+    across = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+    proj = hull @ across.T
+    widths = proj.max(axis=0) - proj.min(axis=0)
+    k = int(np.argmin(widths))
+    return dirs[k], float(widths[k])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import time
 from collections import deque
 
@@ -35,6 +36,7 @@ from schemas.topics import (
 from sim_frontseat.simulation import Simulation
 
 TICK_PERIOD_WALL_S = 0.05  # clock ticks at 20 Hz wall, whatever the speed
+LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
 PACE_TICKS = 20  # the pace published is measured over this many ticks (a second)
 STATUS_PERIOD_S = 1.0  # mission time
 LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
@@ -46,6 +48,9 @@ class FrontseatParams(Model):
     scenario: Scenario | None = Field(None, description="the scenario itself, instead")
     speed: float = Field(50.0, gt=0, description="speed factor; 1 is real time")
     timeline: str | None = Field(None, description="where to write the timeline JSON")
+    trajectory: str | None = Field(
+        None, description="where to write the vehicle's own log: [[t, north, east, depth, "
+        "altitude, heading_deg], ...] at 1 Hz mission time, from dive to surfacing")
     wait_for: list[str] = Field(
         default_factory=list, description="services to wait for on the surface before diving")
     wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
@@ -76,6 +81,7 @@ class SimFrontseat(Service):
         self.clock = MasterClock(self.params.speed)
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
         self._setpoint: Setpoint | None = None
+        self.rows: list[list[float | None]] = []
         self._commands: list[FrontseatCommand] = []
         self.setpoints = self.ctx.subscribe(SETPOINT)
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
@@ -93,6 +99,8 @@ class SimFrontseat(Service):
                     for r in readers:
                         r.cancel()
         finally:
+            if self.params.trajectory:
+                write_atomically(self.params.trajectory, json.dumps(self.rows) + "\n")
             if self.params.timeline:
                 timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
                 write_atomically(self.params.timeline, json.dumps(timeline, indent=1) + "\n")
@@ -189,6 +197,12 @@ class SimFrontseat(Service):
             self._apply_inputs()
             step = sim.step()
             nav.put(step.nav)
+            if sim.steps % LOG_EVERY_STEPS == 0 or sim.mode is Mode.ENDED:
+                n = step.nav
+                self.rows.append([round(n.t_s, 2), round(n.north_m, 2), round(n.east_m, 2),
+                                  round(n.depth_m, 2), None if n.altitude_m is None
+                                  else round(n.altitude_m, 2),
+                                  round(math.degrees(n.heading_rad) % 360.0, 1)])
             if step.ping is not None:
                 pings.put(step.ping)
             for ev in step.events:

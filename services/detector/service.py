@@ -113,7 +113,8 @@ class Detector(Service):
                 continue
             self.chunks.append(ping.soundings)
             self.count += len(ping.soundings)
-            self.ctx.detail = f"{self.count} soundings from {len(self.chunks)} pings"
+            self.ctx.detail = (f"{self.count} soundings from {len(self.chunks)} pings, "
+                               f"{self.refused} refused")
 
     async def _wait_for_survey_end(self) -> None:
         async for ev in self.ctx.subscribe(FRONTSEAT_EVENT):
@@ -141,5 +142,6 @@ class Detector(Service):
         self.log.info("detection_done", soundings=result.soundings, targets=len(report.targets),
                       gaps=len(report.gaps), detect_s=round(detect_s, 3),
                       stages={k: round(v, 3) for k, v in result.timings.items()})
-        self.ctx.detail = f"{len(report.targets)} targets, {len(report.gaps)} gaps"
+        self.ctx.detail = (f"{len(report.targets)} targets, {len(report.gaps)} gaps from "
+                           f"{result.soundings} soundings, {self.refused} refused")
         await asyncio.Event().wait()  # keep serving the retained report until stopped

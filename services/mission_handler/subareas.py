@@ -2,9 +2,9 @@
 
 A target is inspected by one straight pass along its long axis at `target_clearance` above
 its highest point, long enough to be level and on line before the target and after it. A gap
-is filled with lanes at the survey depth along its long axis, spaced from the swath width at
-the altitude there (the shallowest seabed under the gap, so the narrowest swath), so that the
-swaths overlap across the whole gap.
+is filled with lanes at the survey depth along its length (across its narrowest width),
+spaced from the swath width at the altitude there (the shallowest seabed under the gap, so
+the narrowest swath), so that the swaths overlap across the whole gap.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from schemas.bathymetry import BathymetryModel
 from schemas.detection import CoverageGap, DetectedTarget
-from schemas.geometry import as_polygon, sample_inside
+from schemas.geometry import as_polygon, narrowest_direction, sample_inside
 from schemas.mission import MissionSpec
 
 Point3 = tuple[float, float, float]
@@ -78,10 +78,8 @@ def fill_lanes(gap: CoverageGap, spec: MissionSpec, bathymetry: BathymetryModel 
     poly = as_polygon(gap.polygon_m)
     pts = sample_inside(poly, max(min(np.ptp(poly, axis=0).min() / 10, 2.0), 0.25))
     center = pts.mean(axis=0)
-    # The long axis: the principal direction of the points inside the gap.
-    cov = np.cov((pts - center).T) if len(pts) > 2 else np.eye(2)
-    evals, evecs = np.linalg.eigh(cov)
-    axis = evecs[:, int(np.argmax(evals))]
+    # Lanes run across the gap's narrowest width, so that the fewest of them cover it.
+    axis, _ = narrowest_direction(poly)
     across = np.array([-axis[1], axis[0]])
     along_c = (pts - center) @ axis
     across_c = (pts - center) @ across

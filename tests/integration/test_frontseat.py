@@ -178,13 +178,14 @@ async def test_garbage_on_every_input_topic_is_counted_and_it_flies_on(procs, en
 async def test_the_same_timeline_at_speed_1_and_50(procs, client: Bus, tmp_path: Path):
     from tests.conftest import free_port
 
+    # about 50 s of mission: dive, one 40 m lane, handover, loiter, surface
     tiny = Scenario.model_validate({
-        "name": "tiny", "seed": 5, "start": [-25.0, 20.0],
+        "name": "tiny", "seed": 5, "start": [-20.0, 20.0],
         "vehicle": {"min_turn_radius": 5.0},
         "seabed": {"depth": 25.0},
-        "survey": {"area": [[0, 0], [0, 40], [40, 40], [40, 0]], "depth": 5.0,
+        "survey": {"area": [[0, 0], [0, 40], [20, 40], [20, 0]], "depth": 3.0,
                    "lane_spacing": 40.0},
-        "frontseat": {"handover_deadline": 3.0, "mission_timeout": 60.0},
+        "frontseat": {"handover_deadline": 3.0, "mission_timeout": 40.0},
     })
     runs = {}
     for speed in (1, 50):
@@ -196,7 +197,7 @@ async def test_the_same_timeline_at_speed_1_and_50(procs, client: Bus, tmp_path:
                                    "--listen", ep, "--vehicle", f"v{speed}", name=f"fs{speed}"),
                        path)
     for proc, _ in runs.values():
-        assert await asyncio.to_thread(proc.wait, 110) == 0
+        assert await asyncio.to_thread(proc.wait, 90) == 0
     slow, fast = (Timeline.model_validate_json(p.read_text()).root for _, p in runs.values())
     assert [e.mode for e in slow] == [e.mode for e in fast]
     assert [e.mode for e in slow][-3:] == [Mode.LOITER, Mode.SURFACE, Mode.ENDED]

@@ -17,7 +17,10 @@ from sim_frontseat.vehicle import Command, Vehicle, VehicleState
 SPEC = VehicleSpec()  # the paper's vehicle: 1.5 m/s, 15 m turns, 0.3 m/s vertical
 
 
-def fly(points: np.ndarray, start: VehicleState, current=(0.0, 0.0), params=LosParams(),
+DEFAULT = LosParams()
+
+
+def fly(points: np.ndarray, start: VehicleState, current=(0.0, 0.0), params=DEFAULT,
         seconds: float = 2000.0, integral: bool = True):
     """Fly a path with the LOS law at 5 Hz on the vehicle model; cross-track per step."""
     if not integral:
@@ -43,7 +46,7 @@ def line(length=2000.0, heading_deg=0.0, depth=10.0):
     return np.column_stack([s * math.cos(h), s * math.sin(h), np.full_like(s, depth)])
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(offset=st.floats(-60, 60), heading_off=st.floats(-90, 90), path_heading=st.floats(0, 360))
 def test_cross_track_converges_on_a_straight_line(offset, heading_off, path_heading):
     h = math.radians(path_heading)

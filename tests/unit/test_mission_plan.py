@@ -16,7 +16,11 @@ from schemas.detection import CoverageGap, DetectedTarget
 from schemas.mission import MissionSpec
 from services.mission_handler.ordering import order, tour_length
 from services.mission_handler.subareas import (
-    fill_lanes, inspection, lead_m, line_heading, swath_width_m,
+    fill_lanes,
+    inspection,
+    lead_m,
+    line_heading,
+    swath_width_m,
 )
 
 SPEC = MissionSpec()  # the paper's: survey at 10 m, swath 120 deg, clearance 15 m

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from runtime.codec import encode
 from schemas.arrays import Array
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
+from schemas.geometry import signed_area
 from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState
 from schemas.planning import Path, VehicleLimits
@@ -161,3 +163,24 @@ def test_timeline_must_start_with_dive_and_run_forward():
     with pytest.raises(ValidationError, match="order"):
         Timeline.model_validate([ok[0], {"t": 9, "mode": "SURVEY", "reason": ""},
                                  {"t": 3, "mode": "HANDOVER", "reason": ""}])
+
+
+@given(length=st.floats(5, 500), width=st.floats(0.5, 200), angle=st.floats(0, math.pi),
+       n=st.floats(-1e3, 1e3), e=st.floats(-1e3, 1e3))
+def test_the_narrowest_direction_of_a_rectangle_runs_along_its_longer_side(length, width,
+                                                                           angle, n, e):
+    from schemas.geometry import convex_hull, narrowest_direction
+
+    c, s = math.cos(angle), math.sin(angle)
+    u, v = np.array([c, s]), np.array([-s, c])
+    rng = np.random.default_rng(1)
+    local = rng.uniform(-0.5, 0.5, (200, 2)) * [length, width]
+    corners = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * [length, width]
+    pts = np.vstack([local, corners]) @ np.array([u, v]) + [n, e]
+    hull = convex_hull(pts)
+    assert len(hull) == 4 and signed_area(hull) == pytest.approx(length * width, rel=1e-6)
+    d, w = narrowest_direction(pts)
+    assert w == pytest.approx(min(length, width), rel=1e-6)
+    if abs(length - width) > 1e-6 * length:  # a square has two answers
+        along = u if length > width else v
+        assert abs(abs(d @ along) - 1.0) < 1e-6

@@ -1,0 +1,124 @@
+"""The planner as a service: answers the PLAN query with `plan()`, each solve in a worker
+process (planning is CPU-bound), several queries in flight; a query the planner cannot answer
+gets a QueryFailure with the planner's reason, never a crash.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import multiprocessing
+import signal
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from pydantic import Field
+
+from runtime.bus import QueryFailure
+from runtime.service import Service
+from schemas.base import Model
+from schemas.planning import Path, PlanReply, PlanRequest
+from schemas.topics import PLAN
+
+
+class PlannerParams(Model):
+    workers: int = Field(1, ge=1, le=32, description="worker processes, one plan each at once")
+    queue: int = Field(4, ge=1, le=256, description="queries accepted beyond the busy workers")
+    margin_m: float = Field(1.0, ge=0, description="kept from obstacles, on top of their size")
+    smooth: bool = True
+    smooth_time_s: float = Field(2.0, gt=0, description="IPOPT's wall-time limit per plan")
+
+
+def solve(request: PlanRequest, margin_m: float, smooth: bool,
+          smooth_time_s: float) -> dict[str, Any]:
+    """One plan, in a worker process: the reply's fields, or the planner's error."""
+    from services.planner import PlanError, plan  # the worker imports it once, on first use
+
+    def pose(p) -> tuple[float, float, float, float]:
+        return (p.north_m, p.east_m, p.depth_m, math.degrees(p.heading_rad))
+
+    lim = request.limits
+    try:
+        result = plan(pose(request.start), pose(request.goal), lim.speed_mps,
+                      lim.min_turn_radius_m, lim.max_vertical_speed_mps, request.budget_s,
+                      request.seed, seabed=request.bathymetry, obstacles=request.obstacles,
+                      min_altitude=lim.min_altitude_m, max_depth=lim.max_depth_m,
+                      area=request.area_m, smooth=smooth, margin=margin_m,
+                      smooth_time_s=smooth_time_s)
+    except PlanError as exc:
+        return {"error": exc.reason, "detail": exc.message}
+    return {"points": result.path, "stage": result.stage, "length_m": result.length,
+            "note": result.note}
+
+
+def _worker_init() -> None:
+    """Workers leave Ctrl-C to the service, which shuts the pool down in order."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def warm_up() -> None:
+    """Import the planner and load IPOPT, so that the first real query does not pay for it."""
+    from services.planner import plan
+
+    plan((0.0, 0.0, 10.0, 0.0), (60.0, 0.0, 10.0, 0.0), budget_s=0.05)
+    plan((0.0, 0.0, 10.0, 0.0), (60.0, 0.0, 10.0, 90.0), budget_s=0.05,
+         area=[(-30.0, -20.0), (90.0, -20.0), (90.0, 5.0), (-30.0, 5.0)])
+
+
+class Planner(Service):
+    """Serves PLAN: start-to-goal paths the vehicle can fly."""
+
+    name = "planner"
+    Params = PlannerParams
+    writes = (PLAN,)
+
+    async def run(self) -> None:
+        loop = asyncio.get_running_loop()
+        p = self.params
+        # Spawned, not forked: this process runs Zenoh's threads, which a fork would copy
+        # mid-flight.
+        pool = ProcessPoolExecutor(max_workers=p.workers,
+                                   mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_init)
+        answered = failed = 0
+
+        async def handle(request: PlanRequest) -> PlanReply:
+            nonlocal answered, failed
+            started = time.perf_counter()
+            out = await loop.run_in_executor(pool, solve, request, p.margin_m, p.smooth,
+                                             p.smooth_time_s)
+            planning_s = time.perf_counter() - started
+            if "error" in out:
+                failed += 1
+                self.ctx.detail = f"{answered} planned, {failed} refused"
+                self.log.info("plan_refused", request_id=request.request_id,
+                              reason=out["error"], detail=out["detail"][:200])
+                raise QueryFailure(out["error"], out["detail"][:500])
+            answered += 1
+            self.ctx.detail = f"{answered} planned, {failed} refused"
+            self.log.info("planned", request_id=request.request_id, stage=out["stage"],
+                          length_m=round(out["length_m"], 1), planning_s=round(planning_s, 3))
+            path = Path(path_id=request.request_id, points=out["points"],
+                        speed_mps=request.limits.speed_mps)
+            return PlanReply(request_id=request.request_id, path=path, stage=out["stage"],
+                             planning_s=planning_s, length_m=out["length_m"],
+                             note=out["note"][:500])
+
+        warming: list[asyncio.Future] = []
+        try:
+            queries = self.ctx.queryable(PLAN)
+            # Warm every worker while already serving: a query that comes meanwhile waits
+            # behind the warm-up in the pool instead of finding nobody there.
+            warming = [loop.run_in_executor(pool, warm_up) for _ in range(p.workers)]
+            for fut in warming:
+                fut.add_done_callback(self._warmed)
+            await queries.serve(handle, concurrency=p.workers + p.queue)
+        finally:
+            for fut in warming:
+                fut.cancel()
+            pool.shutdown(wait=False, cancel_futures=True)
+
+    def _warmed(self, fut: asyncio.Future) -> None:
+        if not fut.cancelled() and fut.exception() is not None:
+            self.log.warning("warm_up_failed", error=repr(fut.exception()))

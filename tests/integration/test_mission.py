@@ -1,0 +1,188 @@
+"""Whole missions: `auv run` on every scenario, and the system watched live over the bus."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import os
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from runtime.bus import Bus, BusConfig
+from schemas.files import load_yaml
+from schemas.frontseat import Mode
+from schemas.report import MissionReport
+from schemas.scenario import BoxTarget, Scenario
+from schemas.topics import FRONTSEAT_EVENT, MISSION_STATUS
+from sim_frontseat.world import World
+from tests.conftest import REPO, auv_command, child_env, free_port
+
+SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
+
+
+def run_auv(scenario: Path, tmp: Path, speed: float = 50,
+            timeout_s: float = 400) -> tuple[subprocess.CompletedProcess, MissionReport]:
+    report = tmp / "report.json"
+    res = subprocess.run(
+        auv_command("run", "--scenario", str(scenario), "--speed", str(speed), "--report",
+                    str(report), "--plot", str(tmp / "map.png"), "--listen",
+                    f"tcp/127.0.0.1:{free_port()}"),
+        cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=timeout_s)
+    print(res.stdout[-4000:], res.stderr[-3000:])
+    return res, MissionReport.model_validate_json(report.read_text())
+
+
+def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
+    """Everything design 5 asks of a mission, against the scenario's ground truth."""
+    v, ins = scenario.vehicle, scenario.inspection
+    assert report.result == "completed", report.reason
+    assert report.handover.met
+    assert report.coverage.final_pct >= 99.0
+    assert report.coverage.survey_pct < report.coverage.final_pct  # there were gaps to fill
+    # The flown trajectory, from the report's own rows: within every limit.
+    traj = np.array([[r[0], r[1], r[2], r[3], r[4] if r[4] is not None else np.nan]
+                     for r in report.trajectory])
+    assert traj[0, 0] < 2.0 and np.all(np.diff(traj[:, 0]) <= 1.2)  # 1 Hz, from the dive
+    rate = np.abs(np.diff(traj[:, 3]) / np.diff(traj[:, 0]))
+    assert rate.max() <= v.max_vertical_speed + 1e-6
+    assert report.limits.max_vertical_speed <= v.max_vertical_speed + 1e-9
+    assert np.nanmin(traj[:, 4]) >= v.min_altitude
+    assert report.limits.min_altitude >= v.min_altitude
+    assert traj[:, 3].max() <= v.max_depth
+    # Every target found, and passed over at the clearance (within 1 m) along its axis.
+    world = World(scenario)
+    for truth in scenario.targets:
+        found = min(report.targets, key=lambda t: math.dist(t.center, truth.center))
+        assert math.dist(found.center, truth.center) < 1.5, (found, truth)
+        height = truth.size[2] if isinstance(truth, BoxTarget) else truth.height
+        true_top = float(world.seabed_depth(*truth.center)) - height
+        near = np.hypot(traj[:, 1] - truth.center[0], traj[:, 2] - truth.center[1]) < 3.0
+        assert near.any(), f"never passed over the target at {truth.center}"
+        assert np.abs(traj[near, 3] - (true_top - ins.target_clearance)).min() <= 1.0
+    kinds = [p.kind for p in report.plan]
+    assert kinds.count("inspect") >= len(scenario.targets) and "fill" in kinds
+    png = (tmp / "map.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    modes = [e.mode for e in report.timeline]
+    assert modes[:4] == [Mode.DIVE, Mode.SURVEY, Mode.HANDOVER, Mode.BACKSEAT]
+    assert modes[-2:] == [Mode.SURFACE, Mode.ENDED]
+
+
+@pytest.mark.timeout(420)
+@pytest.mark.parametrize("scenario_file", SCENARIOS, ids=lambda p: p.stem)
+def test_auv_run_completes_every_scenario(scenario_file: Path, tmp_path: Path):
+    scenario = load_yaml(Scenario, scenario_file)
+    res, report = run_auv(scenario_file, tmp_path)
+    assert res.returncode == 0
+    assert report.scenario == scenario.name
+    check_mission(report, scenario, tmp_path)
+    assert "completed" in res.stdout and "map:" in res.stdout
+
+
+def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:
+    """A mission of about six minutes: one lane, a sonar-off gap in it, and one box."""
+    data = {
+        "name": "tiny", "seed": 2, "start": [-40.0, 30.0],
+        "seabed": {"depth": 30.0, "roughness": 0.05},
+        "targets": [{"kind": "box", "center": [20.0, 32.0], "size": [8.0, 4.0, 2.0],
+                     "yaw": 10.0}],
+        "survey": {"area": [[0, 0], [0, 60], [80, 60], [80, 0]], "depth": 8.0,
+                   "lane_spacing": 60.0, "sonar_off": [[60.0, 80.0]]},
+        "frontseat": {"mission_timeout": 2400.0},
+        "inspection": {"target_clearance": 10.0},
+    }
+    path = tmp / "tiny.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path, Scenario.model_validate(data)
+
+
+@pytest.mark.timeout(300)
+def test_the_same_mission_completes_at_speed_10_and_50(tmp_path: Path):
+    path, scenario = tiny_scenario(tmp_path)
+    reports = {}
+    for speed in (10, 50):
+        out = tmp_path / f"speed{speed}"
+        out.mkdir()
+        res, reports[speed] = run_auv(path, out, speed=speed)
+        assert res.returncode == 0
+        check_mission(reports[speed], scenario, out)
+    slow, fast = reports[10], reports[50]
+    assert len(slow.targets) == len(fast.targets) == 1
+    assert slow.targets[0].center == pytest.approx(fast.targets[0].center, abs=0.5)
+
+
+@pytest.mark.timeout(180)
+async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp_path: Path):
+    """`auv run` as processes, watched over the bus like a monitor would; the mission handler
+    is killed mid-mission and its restart carries on from its checkpoint."""
+    path, _ = tiny_scenario(tmp_path)
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    report_file = tmp_path / "report.json"
+    proc = subprocess.Popen(  # noqa: ASYNC220 - started once; the test then waits on the bus
+        auv_command("run", "--scenario", str(path), "--speed", "50", "--report",
+                    str(report_file), "--listen", endpoint),
+        cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, start_new_session=True)
+    try:
+        bus = None
+        for _ in range(100):
+            try:
+                bus = await Bus.open(BusConfig(connect=(endpoint,), connect_timeout_s=1.0),
+                                     "auv1")
+                break
+            except Exception:
+                await asyncio.sleep(0.2)
+        assert bus is not None
+        events = bus.subscribe(FRONTSEAT_EVENT)
+        status = bus.subscribe(MISSION_STATUS)
+        seen: list[str] = []
+        killed = False
+        async with asyncio.timeout(150):
+            while True:
+                ev = await events.next(timeout_s=120)
+                seen.append(ev.kind)
+                if ev.kind == "control_granted" and not killed:
+                    # let it plan and start flying, then kill it hard
+                    while (await status.next(timeout_s=30)).subareas_total == 0:
+                        pass
+                    pid = _pid_of("services.mission_handler", "mission")
+                    os.kill(pid, signal.SIGKILL)
+                    killed = True
+                if ev.mode is Mode.ENDED:
+                    break
+        await bus.close()
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    print(out[-4000:])
+    assert killed
+    assert seen.index("handover") < seen.index("control_granted") < seen.index("mission_done")
+    report = MissionReport.model_validate_json(report_file.read_text())
+    assert report.result == "completed"
+    assert report.coverage.final_pct >= 99.0
+    # the restarted handler did not start over: each subarea was flown, none was skipped
+    assert "skipped" not in report.reason
+    log = (tmp_path / "tiny.log").read_text()
+    assert '"event":"resuming"' in log
+
+
+def _pid_of(*words: str) -> int:
+    """The pid of the running `auv service` process whose command line has these words."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if "runtime service" in cmd and any(w in cmd for w in words) and "--name mission" in cmd:
+            return int(entry.name)
+    raise AssertionError("the mission handler's process was not found")
