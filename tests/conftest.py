@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
 
@@ -141,3 +142,18 @@ async def wait_present(bus: Bus, *names: str, timeout_s: float = 20.0) -> None:
                 return
 
     await asyncio.wait_for(watch(), timeout_s)
+
+
+async def query_when_served(bus: Bus, topic, request, *, timeout_s: float,
+                            within_s: float = 60.0):
+    """Query until the queryable exists: a process is present a moment before it serves."""
+    from runtime.bus import QueryFailed
+
+    deadline = time.monotonic() + within_s
+    while True:
+        try:
+            return await bus.query(topic, request, timeout_s=timeout_s)
+        except QueryFailed as exc:
+            if exc.reason != "no_queryable" or time.monotonic() > deadline:
+                raise
+            await asyncio.sleep(0.1)

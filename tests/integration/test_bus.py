@@ -14,7 +14,7 @@ from runtime.codec import encode, encoding_of
 from schemas.health import Health
 from schemas.nav import NavState, Setpoint
 from schemas.topics import HEALTH, NAV, message_types
-from tests.conftest import start_service, wait_present
+from tests.conftest import query_when_served, start_service, wait_present
 from tests.helpers.examples import example
 from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, FLOOD, REPORT, RETAINED, STATE, Probe
 
@@ -87,22 +87,10 @@ async def test_late_subscriber_gets_the_retained_state(procs, endpoint, client: 
     assert got.seq == 42
 
 
-async def first_answer(client: Bus, request: Probe, within_s: float = 20.0) -> Probe:
-    """Query until the queryable exists: a process is present a moment before it serves."""
-    deadline = time.monotonic() + within_s
-    while True:
-        try:
-            return await client.query(ADD, request, timeout_s=5)
-        except QueryFailed as exc:
-            if exc.reason != "no_queryable" or time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.1)
-
-
 async def test_queryable_answers_refuses_and_serves_concurrently(procs, endpoint, client: Bus):
     start_service(procs, endpoint, f"{SERVICES}:Adder", "--clock", "wall")
     await wait_present(client, "adder")
-    reply = await first_answer(client, Probe(seq=41))
+    reply = await query_when_served(client, ADD, Probe(seq=41), timeout_s=5)
     assert reply.seq == 42
 
     with pytest.raises(QueryFailed) as err:

@@ -5,15 +5,14 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 
 import numpy as np
 import pytest
 
-from runtime.bus import Bus, QueryFailed
+from runtime.bus import QueryFailed
 from schemas.planning import Obstacle, PlanRequest, Pose, VehicleLimits
 from schemas.topics import PLAN
-from tests.conftest import start_service, wait_present
+from tests.conftest import query_when_served, start_service, wait_present
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -25,18 +24,6 @@ def request(i: int, goal: Pose, **extra) -> PlanRequest:
     return PlanRequest(request_id=f"q{i}", start=Pose(north_m=0, east_m=0, depth_m=20,
                                                       heading_rad=0.0),
                        goal=goal, limits=LIMITS, budget_s=0.3, seed=i, **extra)
-
-
-async def first_answer(client: Bus, req: PlanRequest, within_s: float = 60.0):
-    """Query until the queryable exists: a process is present a moment before it serves."""
-    deadline = time.monotonic() + within_s
-    while True:
-        try:
-            return await client.query(PLAN, req, timeout_s=30)
-        except QueryFailed as exc:
-            if exc.reason != "no_queryable" or time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.2)
 
 
 def check(reply, req: PlanRequest) -> None:
@@ -59,7 +46,7 @@ async def test_the_planner_answers_refuses_and_plans_concurrently(procs, endpoin
 
     goal = Pose(north_m=250, east_m=80, depth_m=45, heading_rad=math.pi / 2)
     req = request(0, goal)
-    check(await first_answer(client, req), req)
+    check(await query_when_served(client, PLAN, req, timeout_s=30), req)
 
     # A wall across the way: the search goes around, the smoother tightens the detour.
     wall = Obstacle(center_m=(120.0, 40.0), size_m=(10.0, 120.0), yaw_rad=0.3,
