@@ -41,7 +41,7 @@ class BusConfig:
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ()
     connect_timeout_s: float = 10.0
-    # Later: user/password and TLS for remote monitors (access control).
+    # More Zenoh configuration, laid over the above: authentication, access control, TLS.
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_zenoh(self) -> zenoh.Config:
@@ -59,8 +59,15 @@ class BusConfig:
             }
         if self.listen:
             conf["listen"] = {"endpoints": list(self.listen)}
-        conf.update(self.extra)
-        return zenoh.Config.from_json5(json.dumps(conf))
+        return zenoh.Config.from_json5(json.dumps(_merge(conf, self.extra)))
+
+
+def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
+    """`extra` laid over `base`, section by section."""
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 class BusError(Exception):
@@ -79,11 +86,11 @@ class QueryFailed(Exception):
 class Publisher(Generic[M]):
     """Publishes one topic on one key; checks the type of what it is given."""
 
-    def __init__(self, bus: Bus, topic: Topic[M], key: str) -> None:
+    def __init__(self, bus: Bus, topic: Topic[M], key: str, block: bool = False) -> None:
         self.topic = topic
         self.key = key
         self.counters = bus._counters(key, "out")
-        lossless = topic.policy is Policy.LOSSLESS
+        lossless = block or topic.policy is Policy.LOSSLESS
         qos: dict[str, Any] = {
             "encoding": encoding_of(topic.type),
             "congestion_control": (
@@ -108,6 +115,12 @@ class Publisher(Generic[M]):
                 f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}"
             )
         self._pub.put(encode(msg))
+        self.counters.messages += 1
+
+    def put_encoded(self, payload: bytes) -> None:
+        """Send bytes that are already this topic's payload, unchecked: a replay sends what
+        was recorded, exactly."""
+        self._pub.put(payload)
         self.counters.messages += 1
 
 
@@ -178,6 +191,45 @@ class Subscription(Generic[M]):
     async def next(self, timeout_s: float | None = None) -> M:
         """The next message; asyncio.TimeoutError after timeout_s wall seconds."""
         return (await asyncio.wait_for(self._channel.get(), timeout_s))[1]
+
+    def close(self) -> None:
+        self._channel.close()
+
+
+@dataclass(frozen=True, slots=True)
+class RawSample:
+    key: str
+    payload: bytes
+    encoding: str
+
+
+class RawSubscription:
+    """Every sample under a key expression as it came, undecoded: for recorders and tools
+    that must keep what was said, good or bad. Lossless."""
+
+    def __init__(self, bus: Bus, key_expr: str, capacity: int) -> None:
+        self.key = key_expr
+
+        def raw(sample: zenoh.Sample) -> RawSample:
+            if sample.kind != zenoh.SampleKind.PUT:
+                raise Rejected(NOT_A_PUT, "a delete, not a message")
+            return RawSample(str(sample.key_expr), sample.payload.to_bytes(),
+                             str(sample.encoding))
+
+        self._channel: Channel[zenoh.Sample, RawSample] = Channel(
+            bus.loop, policy=Policy.LOSSLESS, capacity=capacity,
+            counters=bus._counters(key_expr, "in"), decode=raw, key_of=lambda s: key_expr,
+            on_reject=lambda s, e: None)
+        self._sub = bus.session.declare_subscriber(
+            key_expr, zenoh.handlers.Callback(self._channel.push, indirect=True))
+        bus._closeables.append(self)
+
+    async def __aiter__(self) -> AsyncIterator[RawSample]:
+        try:
+            while True:
+                yield await self._channel.get()
+        except ChannelClosed:
+            return
 
     def close(self) -> None:
         self._channel.close()
@@ -354,9 +406,15 @@ class Bus:
         self.log = structlog.get_logger("bus")
         self.rejections = RateLimitedLog(self.log, period_s=5.0)
         self._stats: dict[tuple[str, str], Counters] = {}
-        self._closeables: list[Subscription | Queryable | PresenceWatch] = []
-        self._publishers: dict[str, Publisher] = {}
+        self._closeables: list[Subscription | RawSubscription | Queryable | PresenceWatch] = []
+        self._publishers: dict[tuple[str, bool], Publisher] = {}
         self._closed = False
+
+    async def __aenter__(self) -> Bus:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
 
     @classmethod
     async def open(cls, config: BusConfig, vehicle: str) -> Bus:
@@ -383,11 +441,17 @@ class Bus:
 
     # -- streams ---------------------------------------------------------------------------
 
-    def publisher(self, topic: Topic[M], **parts: str) -> Publisher[M]:
-        key = topic.key(self.vehicle, **parts)
-        pub = self._publishers.get(key)
+    def publisher(self, topic: Topic[M], *, key: str | None = None, block: bool = False,
+                  **parts: str) -> Publisher[M]:
+        """The publisher of a topic on its key (its parts given, or the concrete `key`).
+
+        `block` makes even a latest-only stream wait for the network rather than drop a
+        sample under congestion: a replay must send every one.
+        """
+        key = key or topic.key(self.vehicle, **parts)
+        pub = self._publishers.get((key, block))
         if pub is None:
-            pub = self._publishers[key] = Publisher(self, topic, key)
+            pub = self._publishers[(key, block)] = Publisher(self, topic, key, block)
         return pub
 
     def subscribe(self, topic: Topic[M], *, policy: Policy | None = None,
@@ -399,6 +463,11 @@ class Bus:
         """
         return Subscription(self, topic, self._key(topic, parts), policy=policy,
                             capacity=capacity)
+
+    def subscribe_raw(self, key_expr: str | None = None, *,
+                      capacity: int = 65536) -> RawSubscription:
+        """Every sample under `key_expr` (default: all of this vehicle's keys), undecoded."""
+        return RawSubscription(self, key_expr or f"auv/{self.vehicle}/**", capacity)
 
     # -- queries ---------------------------------------------------------------------------
 

@@ -43,6 +43,25 @@ def _parse_params(args: argparse.Namespace) -> dict[str, Any]:
     return params
 
 
+def client_security(role: str, endpoint: str, credentials: str | None = None,
+                    tls_ca: str | None = None) -> dict[str, Any]:
+    """The Zenoh config a client adds to join a router of ours as `role` (service or
+    monitor): credentials from the file given, or $AUV_CREDENTIALS, or the one the launcher
+    wrote for that endpoint on this machine; none when there is no such file (a router
+    without authentication, e.g. a lone `auv frontseat`)."""
+    from runtime import security
+
+    path = credentials or os.environ.get("AUV_CREDENTIALS")
+    if path is None:
+        found = security.credentials_file(endpoint)
+        if not found.exists():
+            return {}
+        path = str(found)
+    creds = security.load(path)
+    identity = creds.service if role == "service" else creds.monitor
+    return security.client_config(identity, tls_ca or creds.tls_root_ca)
+
+
 def cmd_service(args: argparse.Namespace) -> int:
     from runtime import plugins
     from runtime.bus import BusConfig
@@ -68,11 +87,17 @@ def cmd_service(args: argparse.Namespace) -> int:
     if args.nice:
         os.nice(args.nice)  # inherited by its worker processes too
     name = args.instance or cls.name or args.name.rsplit(":", 1)[-1].lower()
+    connect = tuple(args.connect or [DEFAULT_ENDPOINT])
+    try:
+        role = "monitor" if cls.observer else "service"
+        extra = client_security(role, connect[0], args.credentials)
+    except FileError as exc:
+        return _fail(str(exc))
     config = ServiceConfig(
         name=name,
         vehicle=args.vehicle,
-        bus=BusConfig(mode="client", connect=tuple(args.connect or [DEFAULT_ENDPOINT]),
-                      connect_timeout_s=args.connect_timeout),
+        bus=BusConfig(mode="client", connect=connect, connect_timeout_s=args.connect_timeout,
+                      extra=extra),
         clock=args.clock,
         log_level=args.log_level,
         supervised=args.supervised,
@@ -113,12 +138,11 @@ def cmd_launch(args: argparse.Namespace) -> int:
     except FileError as exc:
         return _fail(str(exc))
     logging_setup.configure(service="launch", vehicle=spec.vehicle, level=spec.log_level)
-    return asyncio.run(launch(spec, listen=args.listen))
+    return asyncio.run(launch(spec, listen=args.listen, tls_cert=args.tls_cert,
+                              tls_key=args.tls_key))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from runtime.run import DEFAULT_SCENARIO, run_mission
 
     if args.speed <= 0:
@@ -129,8 +153,117 @@ def cmd_run(args: argparse.Namespace) -> int:
             scenario_file=Path(args.scenario or DEFAULT_SCENARIO), speed=args.speed,
             listen=args.listen, report_file=Path(args.report) if args.report else None,
             plot_file=Path(args.plot) if args.plot else None,
-            log_file=Path(args.log) if args.log else None))
+            log_file=Path(args.log) if args.log else None,
+            record_file=Path(args.record) if args.record else None,
+            tls_cert=args.tls_cert, tls_key=args.tls_key))
     except FileError as exc:
+        return _fail(str(exc))
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from runtime import plugins
+    from runtime.bus import BusConfig
+    from runtime.runner import ServiceConfig, serve
+
+    cls = plugins.load("monitor")
+    endpoint = args.connect or DEFAULT_ENDPOINT
+    try:
+        extra = client_security("monitor", endpoint, args.credentials, args.tls_ca)
+    except FileError as exc:
+        return _fail(str(exc))
+    params = cls.Params.model_validate({"endpoint": endpoint, "once": args.once,
+                                        "json_out": args.json, "refresh_s": args.refresh})
+    config = ServiceConfig(name="monitor", vehicle=args.vehicle,
+                           bus=BusConfig(mode="client", connect=(endpoint,), extra=extra,
+                                         connect_timeout_s=args.connect_timeout),
+                           clock="wall", log_level="error")
+    return asyncio.run(serve(cls, params, config))
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from runtime import plugins
+    from runtime.bus import BusConfig
+    from runtime.runner import ServiceConfig, serve
+
+    cls = plugins.load("recorder")
+    endpoint = args.connect or DEFAULT_ENDPOINT
+    try:
+        extra = client_security("service", endpoint, args.credentials)
+    except FileError as exc:
+        return _fail(str(exc))
+    config = ServiceConfig(name=args.instance, vehicle=args.vehicle, clock="wall",
+                           bus=BusConfig(connect=(endpoint,), extra=extra),
+                           log_level=args.log_level)
+    return asyncio.run(serve(cls, cls.Params(out=args.out), config))
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from runtime.bus import Bus, BusConfig, BusError
+    from runtime.replay import replay, wait_for_services
+
+    if args.speed <= 0:
+        return _fail(f"--speed must be positive, got {args.speed:g}")
+    if not Path(args.file).exists():
+        return _fail(f"{args.file}: no such recording")
+    logging_setup.configure(service="replay", vehicle=args.vehicle, level=args.log_level)
+
+    async def go() -> int:
+        if args.connect:
+            extra = client_security("service", args.connect[0], args.credentials)
+            config = BusConfig(connect=tuple(args.connect), extra=extra)
+        else:  # alone: its own router, as a recorded vehicle would have
+            config = BusConfig(mode="router", listen=tuple(args.listen or [DEFAULT_ENDPOINT]))
+        try:
+            bus = await Bus.open(config, args.vehicle)
+        except BusError as exc:
+            return _fail(str(exc), 3)
+        try:
+            missing = await wait_for_services(bus, args.wait_for or [], args.wait_timeout)
+            if missing:
+                print(f"auv replay: not up after {args.wait_timeout:g} s: {', '.join(missing)}",
+                      file=sys.stderr)
+            n = await replay(bus, args.file, speed=args.speed)
+            await asyncio.sleep(0.5)  # let the last messages leave before the session closes
+            print(f"replayed {n} messages from {args.file}", file=sys.stderr)
+            return 0
+        finally:
+            await bus.close()
+
+    try:
+        return asyncio.run(go())
+    except FileError as exc:
+        return _fail(str(exc))
+
+
+def cmd_topics(args: argparse.Namespace) -> int:
+    from runtime import topics_tool
+    from runtime.bus import Bus, BusConfig, BusError
+
+    endpoint = args.connect or DEFAULT_ENDPOINT
+    logging_setup.configure(service="topics", vehicle=args.vehicle, level="error")
+
+    async def go() -> int:
+        extra = client_security("monitor", endpoint, args.credentials)
+        try:
+            bus = await Bus.open(BusConfig(connect=(endpoint,), extra=extra,
+                                           connect_timeout_s=args.connect_timeout),
+                                 args.vehicle)
+        except BusError as exc:
+            return _fail(str(exc), 3)
+        try:
+            if args.action == "list":
+                return await topics_tool.list_topics(bus, args.seconds or 1.0)
+            if not args.topic:
+                return _fail(f"topics {args.action}: which topic?")
+            if args.action == "echo":
+                return await topics_tool.echo(bus, args.topic, count=args.count, full=args.full)
+            return await topics_tool.hz(bus, args.topic, seconds=args.seconds)
+        finally:
+            await bus.close()
+
+    try:
+        return asyncio.run(go())
+    except (FileError, topics_tool.UnknownTopic) as exc:
         return _fail(str(exc))
 
 
@@ -157,6 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--log", metavar="FILE", help="the services' logs (default beside the report)")
     r.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
                    help=f"where the router listens (default {DEFAULT_ENDPOINT})")
+    r.add_argument("--record", metavar="FILE.mcap", help="record every message into MCAP")
+    r.add_argument("--tls-cert", metavar="PEM", help="certificate, for a tls/ --listen")
+    r.add_argument("--tls-key", metavar="PEM", help="its private key")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("service", help="run one service in the foreground")
@@ -173,6 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--param", action="append", metavar="KEY=VALUE", help="one parameter")
     s.add_argument("--params", metavar="JSON", help="parameters as a JSON object")
     s.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    s.add_argument("--credentials", metavar="FILE",
+                   help="the router's credentials file (default: $AUV_CREDENTIALS, or the "
+                        "one its launcher wrote on this machine)")
     s.add_argument("--nice", type=int, default=0, choices=range(20), metavar="N",
                    help="lower this process's CPU priority by N (0-19)")
     s.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
@@ -196,7 +335,63 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("file", help="launch file (YAML)")
     la.add_argument("--listen", action="append", metavar="ENDPOINT",
                     help="where the router listens, instead of the file's; repeatable")
+    la.add_argument("--tls-cert", metavar="PEM", help="certificate for tls/ endpoints")
+    la.add_argument("--tls-key", metavar="PEM", help="its private key")
     la.set_defaults(func=cmd_launch)
+
+    m = sub.add_parser("monitor", help="attach to a running vehicle over Zenoh, read-only, "
+                       "and show it live")
+    m.add_argument("--connect", metavar="ENDPOINT",
+                   help=f"the vehicle's router (default {DEFAULT_ENDPOINT})")
+    m.add_argument("--vehicle", default="auv1")
+    m.add_argument("--once", action="store_true", help="print one snapshot and exit")
+    m.add_argument("--json", action="store_true", help="with --once: the snapshot as JSON")
+    m.add_argument("--refresh", type=float, default=0.5, metavar="S", help="redraw period")
+    m.add_argument("--credentials", metavar="FILE",
+                   help="the router's credentials file (default: the one its launcher wrote "
+                        "on this machine for that endpoint)")
+    m.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
+    m.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
+    m.set_defaults(func=cmd_monitor)
+
+    rc = sub.add_parser("record", help="every message on the vehicle's topics into MCAP")
+    rc.add_argument("--out", required=True, metavar="FILE.mcap")
+    rc.add_argument("--connect", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
+    rc.add_argument("--vehicle", default="auv1")
+    rc.add_argument("--name", dest="instance", default="recorder",
+                    help="its instance name (default recorder)")
+    rc.add_argument("--credentials", metavar="FILE")
+    rc.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))
+    rc.set_defaults(func=cmd_record)
+
+    rp = sub.add_parser("replay", help="publish a recording again")
+    rp.add_argument("file", metavar="FILE.mcap")
+    rp.add_argument("--speed", type=float, default=1.0, metavar="K",
+                    help="K times as fast as it was recorded (default 1)")
+    rp.add_argument("--connect", action="append", metavar="ENDPOINT",
+                    help="join this router instead of opening one")
+    rp.add_argument("--listen", action="append", metavar="ENDPOINT",
+                    help=f"where its own router listens (default {DEFAULT_ENDPOINT})")
+    rp.add_argument("--vehicle", default="auv1", help="for presence (the keys are recorded)")
+    rp.add_argument("--wait-for", action="append", metavar="SERVICE",
+                    help="start once this service is up; repeatable")
+    rp.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
+    rp.add_argument("--credentials", metavar="FILE")
+    rp.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))
+    rp.set_defaults(func=cmd_replay)
+
+    tp = sub.add_parser("topics", help="list the topics, echo one, or measure its rate")
+    tp.add_argument("action", choices=["list", "echo", "hz"])
+    tp.add_argument("topic", nargs="?", help="a topic name (nav, health, ...) or a key")
+    tp.add_argument("--connect", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
+    tp.add_argument("--vehicle", default="auv1")
+    tp.add_argument("--count", type=int, metavar="N", help="echo: stop after N messages")
+    tp.add_argument("--full", action="store_true", help="echo: arrays in full")
+    tp.add_argument("--seconds", type=float, metavar="S",
+                    help="list: listen this long (default 1); hz: stop after S")
+    tp.add_argument("--credentials", metavar="FILE")
+    tp.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
+    tp.set_defaults(func=cmd_topics)
 
     sc = sub.add_parser("schemas", help="write a JSON Schema file per message and file model")
     sc.add_argument("--out", required=True, metavar="DIR")

@@ -17,10 +17,12 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import IO, Any
 
 import structlog
 
+from runtime import security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.runner import EXIT_CONFIG
 from schemas.launch import LaunchFile, ServiceSpec
@@ -28,7 +30,7 @@ from schemas.launch import LaunchFile, ServiceSpec
 TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
 
 
-def _local(endpoint: str) -> str:
+def local_endpoint(endpoint: str) -> str:
     """The endpoint a local process connects to for a router listening on `endpoint`."""
     for wildcard in ("0.0.0.0", "[::]"):
         endpoint = endpoint.replace(wildcard, "127.0.0.1")
@@ -72,9 +74,13 @@ class Supervisor:
         listen: list[str] | None = None,
         out: IO[str] | None = None,
         on_child_line: Callable[[str, dict[str, Any]], None] | None = None,
+        tls_cert: str | None = None,
+        tls_key: str | None = None,
     ) -> None:
         self.launch = launch
         self.listen = listen or (launch.router.listen if launch.router else [])
+        self.tls_cert, self.tls_key = tls_cert, tls_key
+        self.credentials: Path | None = None  # the router's, while it runs
         self.out = out or sys.stderr
         self.on_child_line = on_child_line
         self.log = structlog.get_logger("launch")
@@ -86,20 +92,30 @@ class Supervisor:
 
     @property
     def connect(self) -> list[str]:
-        return [_local(ep) for ep in self.listen] if self.launch.router else self.launch.connect
+        if self.launch.router is None:
+            return self.launch.connect
+        return [local_endpoint(ep) for ep in self.listen]
 
     async def run(self) -> int:
         """Supervise until cancelled or until an `ends_launch` service is done."""
         router: Bus | None = None
         if self.launch.router is not None:
             try:
+                security.check_listen(self.listen, self.tls_cert, self.tls_key)
+                self.credentials = security.create(
+                    self.launch.vehicle, self.listen,
+                    tls_root_ca=self.tls_cert if self.tls_cert else None)
+                conf = security.router_config(self.credentials, self.tls_cert, self.tls_key)
                 router = await Bus.open(
-                    BusConfig(mode="router", listen=tuple(self.listen)), self.launch.vehicle
+                    BusConfig(mode="router", listen=tuple(self.listen), extra=conf),
+                    self.launch.vehicle,
                 )
-            except BusError as exc:
+            except (BusError, security.SecurityError) as exc:
                 self.log.error("router_failed", error=str(exc))
+                self._forget_credentials()
                 return EXIT_CONFIG
-            self.log.info("router_listening", endpoints=self.listen)
+            self.log.info("router_listening", endpoints=self.listen,
+                          credentials=str(self.credentials))
         self.router_ready.set()
         try:
             async with asyncio.TaskGroup() as tg:
@@ -117,7 +133,14 @@ class Supervisor:
         finally:
             if router is not None:
                 await router.close()
+            self._forget_credentials()
         return self.finish_status
+
+    def _forget_credentials(self) -> None:
+        """The passwords die with the router: no stale secrets are left behind."""
+        if self.credentials is not None:
+            self.credentials.unlink(missing_ok=True)
+            self.credentials.with_suffix(".users").unlink(missing_ok=True)
 
     async def _watch_presence(self, bus: Bus) -> None:
         async for change in bus.watch_presence():
@@ -161,6 +184,8 @@ class Supervisor:
     async def _run_once(self, child: Child) -> int:
         spec = child.spec
         env = {**os.environ, **spec.env}
+        if self.credentials is not None:
+            env["AUV_CREDENTIALS"] = str(self.credentials)
         proc = await asyncio.create_subprocess_exec(
             *service_command(spec, self.launch, self.connect),
             stdin=asyncio.subprocess.PIPE,
@@ -256,10 +281,15 @@ class _Stopped(Exception):
     pass
 
 
-async def launch(launch_file: LaunchFile, *, listen: list[str] | None = None) -> int:
+async def launch(launch_file: LaunchFile, *, listen: list[str] | None = None,
+                 tls_cert: str | None = None, tls_key: str | None = None) -> int:
     """`auv launch`: supervise until Ctrl-C, SIGTERM, or an `ends_launch` service ends."""
     loop = asyncio.get_running_loop()
-    sup = Supervisor(launch_file, listen=listen)
+    sup = Supervisor(launch_file, listen=listen, tls_cert=tls_cert, tls_key=tls_key)
+    if sup.launch.router is not None:
+        attach = local_endpoint(sup.listen[0])
+        print(f"auv launch: router on {', '.join(sup.listen)}\n  watch it: auv monitor "
+              f"--connect {attach}", file=sys.stderr, flush=True)
     task = asyncio.current_task()
     assert task is not None
     stopped_by: list[str] = []

@@ -20,12 +20,13 @@ from typing import IO, Any
 
 import structlog
 
+from runtime import security
 from runtime.bus import Bus, BusConfig
 from runtime.files import write_atomically
-from runtime.launch import Supervisor
+from runtime.launch import Supervisor, local_endpoint
 from runtime.recorder import MissionRecorder
 from schemas.files import load_yaml
-from schemas.launch import LaunchFile
+from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
 from schemas.report import MissionReport
 from schemas.scenario import Scenario
@@ -60,6 +61,13 @@ def configure_services(launch: LaunchFile, scenario: Scenario, scenario_file: Pa
     services = [s.model_copy(update={"params": {**s.params, **extra.get(s.service, {})}})
                 for s in launch.services]
     return launch.model_copy(update={"services": services})
+
+
+def with_recorder(launch: LaunchFile, record_file: Path) -> LaunchFile:
+    """One more service, started first and stopped last, so it hears the whole mission."""
+    recorder = ServiceSpec(name="recorder", service="recorder",
+                           params={"out": str(record_file.resolve())}, restart="never")
+    return launch.model_copy(update={"services": [recorder, *launch.services]})
 
 
 class Progress:
@@ -127,7 +135,9 @@ def summary(report: MissionReport) -> str:
 
 async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_file: Path | None,
                       plot_file: Path | None, log_file: Path | None,
-                      launch_file: Path = DEFAULT_LAUNCH, out: IO[str] = sys.stdout) -> int:
+                      record_file: Path | None = None, tls_cert: str | None = None,
+                      tls_key: str | None = None, launch_file: Path = DEFAULT_LAUNCH,
+                      out: IO[str] = sys.stdout) -> int:
     log = structlog.get_logger("run")
     scenario_file = find(scenario_file)
     scenario = load_yaml(Scenario, scenario_file)
@@ -141,6 +151,8 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
     for old in (timeline_file, trajectory_file):
         old.unlink(missing_ok=True)
     log_file = log_file or run_dir / f"{scenario.name}.log"
+    if record_file is not None:
+        launch = with_recorder(launch, record_file)
     launch = configure_services(launch, scenario, scenario_file, speed, run_dir)
     progress = Progress(out)
 
@@ -152,8 +164,9 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
 
     started = time.monotonic()
     with log_file.open("w") as logs:
-        sup = Supervisor(launch, listen=[listen], out=logs, on_child_line=echo_problems)
-        attach = listen.replace("0.0.0.0", "127.0.0.1")
+        sup = Supervisor(launch, listen=[listen], out=logs, on_child_line=echo_problems,
+                         tls_cert=tls_cert, tls_key=tls_key)
+        attach = local_endpoint(listen)
         out.write(f"auv run: {scenario.name} at speed {speed:g}; router {listen}; logs "
                   f"{log_file}\n  watch it live: auv monitor --connect {attach}\n")
         loop = asyncio.get_running_loop()
@@ -166,6 +179,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
 
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, on_signal, signal.Signals(sig).name)
+        bus: Bus | None = None
         try:
             async with asyncio.TaskGroup() as tg:
                 supervising = tg.create_task(sup.run())
@@ -174,7 +188,11 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
                 if supervising.done():
                     ready.cancel()
                     return supervising.result() or 1
-                bus = await Bus.open(BusConfig(connect=(attach,)), launch.vehicle)
+                # This process is the vehicle's own: it joins as one of its services.
+                assert sup.credentials is not None
+                creds = security.load(sup.credentials)
+                extra = security.client_config(creds.service, creds.tls_root_ca)
+                bus = await Bus.open(BusConfig(connect=(attach,), extra=extra), launch.vehicle)
                 rec = MissionRecorder(bus, scenario)
                 recording = tg.create_task(rec.run())
 
@@ -190,9 +208,10 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
         finally:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 loop.remove_signal_handler(sig)
+            if bus is not None:
+                await bus.close()  # an open session would hold the process at exit
         progress.show(rec)
         progress.done()
-        await bus.close()
     # The frontseat's own files are the vehicle's record; what was heard on the bus serves
     # when they are missing (a run stopped early).
     timeline = (Timeline.model_validate_json(timeline_file.read_text()).root

@@ -142,14 +142,16 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     clock: Clock = FollowerClock() if follow else WallClock()
     logging_setup.set_mission_time(lambda: clock.now() if clock.ready else None)
     ctx_ref: list[Context] = []
-    token = bus.declare_presence(config.name)
+    # An observer leaves no trace on the vehicle's bus, and could not: it joins read-only.
+    announce = not service_cls.observer
+    token = bus.declare_presence(config.name) if announce else None
     status = EXIT_OK
     try:
         async with asyncio.TaskGroup() as tg:
             aux = [
                 tg.create_task(_publish_health(bus, health, clock, ctx_ref)),
                 tg.create_task(_forward_logs(bus, tap, config.name, config.vehicle)),
-            ]
+            ] if announce else []
             if isinstance(clock, FollowerClock):
                 aux.append(tg.create_task(clock.follow(aiter(bus.subscribe(CLOCK)))))
             if config.supervised:
@@ -188,13 +190,16 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
         if health.state != "failed":
             health.state = "stopped"
         try:
-            bus.publisher(HEALTH, service=config.name).put(
-                health.record(bus, clock, ctx_ref[0] if ctx_ref else None)
-            )
-            _flush_logs(bus.publisher(LOG, service=config.name), tap, config.name, config.vehicle)
+            if announce:
+                bus.publisher(HEALTH, service=config.name).put(
+                    health.record(bus, clock, ctx_ref[0] if ctx_ref else None)
+                )
+                _flush_logs(bus.publisher(LOG, service=config.name), tap, config.name,
+                            config.vehicle)
         except Exception as exc:  # the bus may already be gone; the exit status still says it
             log.warning("final_health_not_sent", error=repr(exc))
-        token.undeclare()
+        if token is not None:
+            token.undeclare()
         await bus.close()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)

@@ -10,6 +10,7 @@ from pydantic import BaseModel
 
 from runtime.codec import encoding_of
 from schemas.launch import LaunchFile
+from schemas.monitor import MonitorSnapshot
 from schemas.report import MissionReport
 from schemas.scenario import Scenario
 from schemas.timeline import Timeline
@@ -20,6 +21,7 @@ FILE_MODELS: dict[str, type[BaseModel]] = {
     "report": MissionReport,
     "timeline": Timeline,
     "launch": LaunchFile,
+    "monitor-snapshot": MonitorSnapshot,
 }
 
 

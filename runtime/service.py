@@ -91,6 +91,9 @@ class Service:
     #: True for the one service that owns the mission clock (the frontseat): it is not made
     #: to wait for a clock; it gets wall time until it calls `ctx.use_clock`.
     owns_clock: ClassVar[bool] = False
+    #: True for a watcher from outside (a monitor): it joins with the read-only identity and
+    #: leaves no trace on the vehicle's bus (no presence token, health or log records).
+    observer: ClassVar[bool] = False
 
     def __init__(self, ctx: Context, params: Any) -> None:
         self.ctx = ctx

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
@@ -21,6 +22,8 @@ import pytest
 from runtime.bus import Bus, BusConfig
 
 REPO = Path(__file__).resolve().parent.parent
+# Credentials files of the routers the tests start go here, not into the user's ~/.auv.
+os.environ.setdefault("AUV_HOME", tempfile.mkdtemp(prefix="auv-test-home-"))
 
 
 def free_port() -> int:

@@ -1,0 +1,94 @@
+"""Recordings of a vehicle's bus in MCAP, with the JSON Schema of every message type.
+
+A recording keeps every sample on the vehicle's topic keys as it came: its key (the MCAP
+topic), its payload bytes (JSON), its schema (`auv.<Type>/<version>`, registered once with
+its JSON Schema) and the time it was heard, so Foxglove opens it and a replay sends exactly
+the same bytes in the same order.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from runtime.codec import encoding_of
+from schemas.topics import TOPICS, Topic
+
+PROFILE = "auv-backseat"
+
+
+def topic_of(key: str, vehicle: str) -> Topic | None:
+    """The topic whose key expression this concrete key belongs to."""
+    parts = key.split("/")
+    for t in TOPICS.values():
+        pattern = t.pattern.format(vehicle=vehicle, **{p: "*" for p in t.parts}).split("/")
+        if len(pattern) == len(parts) and all(a in ("*", b) for a, b in zip(pattern, parts,
+                                                                              strict=True)):
+            return t
+    return None
+
+
+@dataclass(frozen=True, slots=True)
+class Recorded:
+    key: str
+    payload: bytes
+    schema: str  # e.g. auv.NavState/1
+    log_time_ns: int
+
+
+class McapRecorder:
+    """Writes samples as they come; close() finishes the file (its index and summary)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file: IO[bytes] = self.path.open("wb")
+        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer.start(profile=PROFILE, library="auv-backseat")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._seq: dict[str, int] = {}
+        self.messages = 0
+
+    def _channel(self, key: str, topic: Topic) -> int:
+        cid = self._channels.get(key)
+        if cid is None:
+            schema = topic.type.SCHEMA
+            sid = self._schemas.get(schema)
+            if sid is None:
+                sid = self._schemas[schema] = self._writer.register_schema(
+                    name=schema, encoding="jsonschema",
+                    data=json.dumps(topic.type.model_json_schema()).encode())
+            cid = self._channels[key] = self._writer.register_channel(
+                topic=key, message_encoding="json", schema_id=sid,
+                metadata={"encoding": encoding_of(topic.type), "topic": topic.name})
+        return cid
+
+    def add(self, key: str, topic: Topic, payload: bytes, log_time_ns: int | None = None) -> None:
+        t = time.time_ns() if log_time_ns is None else log_time_ns
+        seq = self._seq.get(key, 0)
+        self._seq[key] = seq + 1
+        self._writer.add_message(channel_id=self._channel(key, topic), log_time=t, data=payload,
+                                 publish_time=t, sequence=seq)
+        self.messages += 1
+
+    def close(self) -> None:
+        self._writer.finish()
+        self._file.close()
+
+
+def read(path: str | Path) -> Iterator[Recorded]:
+    """Every message of a recording, in the order it was heard."""
+    with Path(path).open("rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            yield Recorded(key=channel.topic, payload=message.data,
+                           schema=schema.name if schema else "",
+                           log_time_ns=message.log_time)

@@ -1,0 +1,1 @@
+"""The recorder: every message on the vehicle's topics into an MCAP file."""
