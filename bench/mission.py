@@ -39,7 +39,7 @@ def main() -> None:
         report_file = Path(tmp) / "report.json"
         quiet = io.StringIO()
         status = asyncio.run(run_mission(scenario_file=Path(args.scenario), speed=args.speed,
-                                         listen=f"tcp/127.0.0.1:{port}",
+                                         listen=[f"tcp/127.0.0.1:{port}"],
                                          report_file=report_file, plot_file=None,
                                          log_file=None, out=quiet))
         report = MissionReport.model_validate_json(report_file.read_text())

@@ -21,6 +21,7 @@ from runtime import log as logging_setup
 from runtime.runner import EXIT_CONFIG
 from schemas.files import FileError, describe, load_yaml
 from schemas.launch import DEFAULT_ENDPOINT, LaunchFile
+from schemas.security import TlsFiles
 
 
 def _fail(message: str, status: int = EXIT_CONFIG) -> int:
@@ -43,12 +44,24 @@ def _parse_params(args: argparse.Namespace) -> dict[str, Any]:
     return params
 
 
+def _tls_files(args: argparse.Namespace) -> TlsFiles | None:
+    """The router's TLS files from --tls-cert/--tls-key/--tls-ca; both or neither of the pair."""
+    if not (args.tls_cert or args.tls_key):
+        if args.tls_ca:
+            raise ValueError("--tls-ca: goes with --tls-cert and --tls-key")
+        return None
+    if not (args.tls_cert and args.tls_key):
+        raise ValueError("--tls-cert and --tls-key go together")
+    return TlsFiles(cert=args.tls_cert, key=args.tls_key, ca=args.tls_ca)
+
+
 def client_security(role: str, endpoint: str, credentials: str | None = None,
                     tls_ca: str | None = None) -> dict[str, Any]:
-    """The Zenoh config a client adds to join a router of ours as `role` (service or
-    monitor): credentials from the file given, or $AUV_CREDENTIALS, or the one the launcher
-    wrote for that endpoint on this machine; none when there is no such file (a router
-    without authentication, e.g. a lone `auv frontseat`)."""
+    """The Zenoh config a client adds to join a router of ours as `role` (service, monitor,
+    or observer: the vehicle's identity when the file has it, else the monitor's):
+    credentials from the file given, or $AUV_CREDENTIALS, or the one the launcher wrote for
+    that endpoint on this machine; none when there is no such file (a router without
+    authentication, e.g. a lone `auv frontseat`)."""
     from runtime import security
 
     path = credentials or os.environ.get("AUV_CREDENTIALS")
@@ -58,8 +71,10 @@ def client_security(role: str, endpoint: str, credentials: str | None = None,
             return {}
         path = str(found)
     creds = security.load(path)
-    identity = creds.service if role == "service" else creds.monitor
-    return security.client_config(identity, tls_ca or creds.tls_root_ca)
+    if role == "observer":  # as the vehicle when it may, else as a monitor
+        role = "monitor" if creds.service is None else "service"
+    return security.client_config(security.identity(creds, role, path),
+                                  tls_ca or creds.tls_root_ca)
 
 
 def cmd_service(args: argparse.Namespace) -> int:
@@ -138,8 +153,11 @@ def cmd_launch(args: argparse.Namespace) -> int:
     except FileError as exc:
         return _fail(str(exc))
     logging_setup.configure(service="launch", vehicle=spec.vehicle, level=spec.log_level)
-    return asyncio.run(launch(spec, listen=args.listen, tls_cert=args.tls_cert,
-                              tls_key=args.tls_key))
+    try:
+        tls = _tls_files(args)
+    except ValueError as exc:
+        return _fail(str(exc))
+    return asyncio.run(launch(spec, listen=args.listen, tls=tls))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -147,15 +165,20 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
+    try:
+        tls = _tls_files(args)
+    except ValueError as exc:
+        return _fail(str(exc))
     logging_setup.configure(service="run", vehicle="auv1", level="warning")
     try:
         return asyncio.run(run_mission(
             scenario_file=Path(args.scenario or DEFAULT_SCENARIO), speed=args.speed,
-            listen=args.listen, report_file=Path(args.report) if args.report else None,
+            listen=args.listen or [DEFAULT_ENDPOINT],
+            report_file=Path(args.report) if args.report else None,
             plot_file=Path(args.plot) if args.plot else None,
             log_file=Path(args.log) if args.log else None,
             record_file=Path(args.record) if args.record else None,
-            tls_cert=args.tls_cert, tls_key=args.tls_key))
+            tls=tls))
     except FileError as exc:
         return _fail(str(exc))
 
@@ -188,7 +211,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     cls = plugins.load("recorder")
     endpoint = args.connect or DEFAULT_ENDPOINT
     try:
-        extra = client_security("service", endpoint, args.credentials)
+        extra = client_security("observer", endpoint, args.credentials, args.tls_ca)
     except FileError as exc:
         return _fail(str(exc))
     config = ServiceConfig(name=args.instance, vehicle=args.vehicle, clock="wall",
@@ -243,7 +266,7 @@ def cmd_topics(args: argparse.Namespace) -> int:
     logging_setup.configure(service="topics", vehicle=args.vehicle, level="error")
 
     async def go() -> int:
-        extra = client_security("monitor", endpoint, args.credentials)
+        extra = client_security("monitor", endpoint, args.credentials, args.tls_ca)
         try:
             bus = await Bus.open(BusConfig(connect=(endpoint,), extra=extra,
                                            connect_timeout_s=args.connect_timeout),
@@ -288,11 +311,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--report", metavar="FILE", help="write the mission report (JSON) here")
     r.add_argument("--plot", metavar="FILE", help="draw the mission map (PNG) here")
     r.add_argument("--log", metavar="FILE", help="the services' logs (default beside the report)")
-    r.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
-                   help=f"where the router listens (default {DEFAULT_ENDPOINT})")
+    r.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help=f"where the router listens, repeatable (default {DEFAULT_ENDPOINT})")
     r.add_argument("--record", metavar="FILE.mcap", help="record every message into MCAP")
     r.add_argument("--tls-cert", metavar="PEM", help="certificate, for a tls/ --listen")
     r.add_argument("--tls-key", metavar="PEM", help="its private key")
+    r.add_argument("--tls-ca", metavar="PEM",
+                   help="the CA that signed it, for clients on this machine")
     r.set_defaults(func=cmd_run)
 
     s = sub.add_parser("service", help="run one service in the foreground")
@@ -337,6 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="where the router listens, instead of the file's; repeatable")
     la.add_argument("--tls-cert", metavar="PEM", help="certificate for tls/ endpoints")
     la.add_argument("--tls-key", metavar="PEM", help="its private key")
+    la.add_argument("--tls-ca", metavar="PEM",
+                   help="the CA that signed it, for clients on this machine")
     la.set_defaults(func=cmd_launch)
 
     m = sub.add_parser("monitor", help="attach to a running vehicle over Zenoh, read-only, "
@@ -361,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("--name", dest="instance", default="recorder",
                     help="its instance name (default recorder)")
     rc.add_argument("--credentials", metavar="FILE")
+    rc.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
     rc.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))
     rc.set_defaults(func=cmd_record)
 
@@ -390,6 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--seconds", type=float, metavar="S",
                     help="list: listen this long (default 1); hz: stop after S")
     tp.add_argument("--credentials", metavar="FILE")
+    tp.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
     tp.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
     tp.set_defaults(func=cmd_topics)
 

@@ -26,6 +26,7 @@ from runtime import security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.runner import EXIT_CONFIG
 from schemas.launch import LaunchFile, ServiceSpec
+from schemas.security import TlsFiles
 
 TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
 
@@ -35,6 +36,27 @@ def local_endpoint(endpoint: str) -> str:
     for wildcard in ("0.0.0.0", "[::]"):
         endpoint = endpoint.replace(wildcard, "127.0.0.1")
     return endpoint
+
+
+def local_connect(listen: list[str]) -> list[str]:
+    """Where this machine's processes join a router listening on `listen`: plain loopback
+    when there is one, since TLS is for whoever joins from elsewhere."""
+    local = [local_endpoint(ep) for ep in listen]
+    plain = [ep for ep in local if not ep.startswith("tls/") and security.is_loopback(ep)]
+    return plain or local
+
+
+def attach_hint(listen: list[str]) -> str:
+    """What an operator types to watch a router listening on `listen`: here, and elsewhere."""
+    here = local_connect(listen)[0]
+    lines = [f"watch it: auv monitor --connect {here}"]
+    remote = [ep for ep in listen if ep.startswith("tls/")]
+    if remote:
+        port = remote[0].rpartition(":")[2]
+        monitor_only = security.monitor_file(security.credentials_file(here))
+        lines.append(f"from another host: copy {monitor_only} there, then auv monitor "
+                     f"--connect tls/<this host>:{port} --credentials FILE")
+    return "\n  ".join(lines)
 
 
 def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -> list[str]:
@@ -74,12 +96,11 @@ class Supervisor:
         listen: list[str] | None = None,
         out: IO[str] | None = None,
         on_child_line: Callable[[str, dict[str, Any]], None] | None = None,
-        tls_cert: str | None = None,
-        tls_key: str | None = None,
+        tls: TlsFiles | None = None,
     ) -> None:
         self.launch = launch
         self.listen = listen or (launch.router.listen if launch.router else [])
-        self.tls_cert, self.tls_key = tls_cert, tls_key
+        self.tls = tls
         self.credentials: Path | None = None  # the router's, while it runs
         self.out = out or sys.stderr
         self.on_child_line = on_child_line
@@ -94,18 +115,19 @@ class Supervisor:
     def connect(self) -> list[str]:
         if self.launch.router is None:
             return self.launch.connect
-        return [local_endpoint(ep) for ep in self.listen]
+        return local_connect(self.listen)
 
     async def run(self) -> int:
         """Supervise until cancelled or until an `ends_launch` service is done."""
         router: Bus | None = None
         if self.launch.router is not None:
             try:
-                security.check_listen(self.listen, self.tls_cert, self.tls_key)
+                security.check_listen(self.listen, self.tls)
                 self.credentials = security.create(
                     self.launch.vehicle, self.listen,
-                    tls_root_ca=self.tls_cert if self.tls_cert else None)
-                conf = security.router_config(self.credentials, self.tls_cert, self.tls_key)
+                    tls_root_ca=self.tls.ca if self.tls else None,
+                    local=self.connect[0])
+                conf = security.router_config(self.credentials, self.tls)
                 router = await Bus.open(
                     BusConfig(mode="router", listen=tuple(self.listen), extra=conf),
                     self.launch.vehicle,
@@ -139,8 +161,7 @@ class Supervisor:
     def _forget_credentials(self) -> None:
         """The passwords die with the router: no stale secrets are left behind."""
         if self.credentials is not None:
-            self.credentials.unlink(missing_ok=True)
-            self.credentials.with_suffix(".users").unlink(missing_ok=True)
+            security.forget(self.credentials)
 
     async def _watch_presence(self, bus: Bus) -> None:
         async for change in bus.watch_presence():
@@ -282,14 +303,13 @@ class _Stopped(Exception):
 
 
 async def launch(launch_file: LaunchFile, *, listen: list[str] | None = None,
-                 tls_cert: str | None = None, tls_key: str | None = None) -> int:
+                 tls: TlsFiles | None = None) -> int:
     """`auv launch`: supervise until Ctrl-C, SIGTERM, or an `ends_launch` service ends."""
     loop = asyncio.get_running_loop()
-    sup = Supervisor(launch_file, listen=listen, tls_cert=tls_cert, tls_key=tls_key)
+    sup = Supervisor(launch_file, listen=listen, tls=tls)
     if sup.launch.router is not None:
-        attach = local_endpoint(sup.listen[0])
-        print(f"auv launch: router on {', '.join(sup.listen)}\n  watch it: auv monitor "
-              f"--connect {attach}", file=sys.stderr, flush=True)
+        print(f"auv launch: router on {', '.join(sup.listen)}\n  {attach_hint(sup.listen)}",
+              file=sys.stderr, flush=True)
     task = asyncio.current_task()
     assert task is not None
     stopped_by: list[str] = []

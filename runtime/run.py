@@ -23,13 +23,14 @@ import structlog
 from runtime import security
 from runtime.bus import Bus, BusConfig
 from runtime.files import write_atomically
-from runtime.launch import Supervisor, local_endpoint
+from runtime.launch import Supervisor, attach_hint
 from runtime.recorder import MissionRecorder
 from schemas.files import load_yaml
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
 from schemas.report import MissionReport
 from schemas.scenario import Scenario
+from schemas.security import TlsFiles
 from schemas.timeline import Timeline
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -133,10 +134,11 @@ def summary(report: MissionReport) -> str:
     return "\n".join(lines)
 
 
-async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_file: Path | None,
+async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
+                      report_file: Path | None,
                       plot_file: Path | None, log_file: Path | None,
-                      record_file: Path | None = None, tls_cert: str | None = None,
-                      tls_key: str | None = None, launch_file: Path = DEFAULT_LAUNCH,
+                      record_file: Path | None = None, tls: TlsFiles | None = None,
+                      launch_file: Path = DEFAULT_LAUNCH,
                       out: IO[str] = sys.stdout) -> int:
     log = structlog.get_logger("run")
     scenario_file = find(scenario_file)
@@ -164,11 +166,11 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
 
     started = time.monotonic()
     with log_file.open("w") as logs:
-        sup = Supervisor(launch, listen=[listen], out=logs, on_child_line=echo_problems,
-                         tls_cert=tls_cert, tls_key=tls_key)
-        attach = local_endpoint(listen)
-        out.write(f"auv run: {scenario.name} at speed {speed:g}; router {listen}; logs "
-                  f"{log_file}\n  watch it live: auv monitor --connect {attach}\n")
+        sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
+                         tls=tls)
+        attach = sup.connect[0]
+        out.write(f"auv run: {scenario.name} at speed {speed:g}; router {', '.join(listen)}; "
+                  f"logs {log_file}\n  {attach_hint(listen)}\n")
         loop = asyncio.get_running_loop()
         stopped: list[str] = []
 
@@ -191,7 +193,8 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: str, report_
                 # This process is the vehicle's own: it joins as one of its services.
                 assert sup.credentials is not None
                 creds = security.load(sup.credentials)
-                extra = security.client_config(creds.service, creds.tls_root_ca)
+                extra = security.client_config(
+                    security.identity(creds, "service", sup.credentials), creds.tls_root_ca)
                 bus = await Bus.open(BusConfig(connect=(attach,), extra=extra), launch.vehicle)
                 rec = MissionRecorder(bus, scenario)
                 recording = tg.create_task(rec.run())

@@ -4,8 +4,9 @@ Every client proves who it is with a Zenoh user and password; the router's acces
 gives the vehicle's services the run of `auv/**`, and a monitor only what it needs to watch:
 to subscribe and query (and be sent data, replies and liveliness), never to publish, reply or
 declare a queryable. The credentials live in a file of mode 0600 under ~/.auv (or $AUV_HOME),
-named after the router's endpoint, where a monitor on the same machine finds them.
-Listening beyond loopback needs TLS.
+named after the router's endpoint, where a monitor on the same machine finds them; a second
+file beside it holds only the monitor's identity, for an operator elsewhere. Listening beyond
+loopback needs TLS.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from pydantic import ValidationError
 
 from runtime.files import write_atomically
 from schemas.files import FileError, describe
-from schemas.security import Credentials, Identity
+from schemas.security import Credentials, Identity, TlsFiles
 
 SERVICE_USER = "vehicle"
 MONITOR_USER = "monitor"
@@ -63,38 +64,69 @@ def credentials_file(endpoint: str) -> Path:
     return home() / "credentials" / f"{host.replace(':', '_')}_{port}.json"
 
 
-def check_listen(endpoints: list[str], tls_cert: str | None, tls_key: str | None) -> None:
+def monitor_file(credentials: Path) -> Path:
+    """The monitor-only copy beside a full credentials file."""
+    return credentials.with_name(credentials.stem + ".monitor.json")
+
+
+def identity(creds: Credentials, role: str, path: str | Path) -> Identity:
+    """The identity `role` (service or monitor) joins with, from a credentials file."""
+    if role == "monitor":
+        return creds.monitor
+    if creds.service is None:
+        raise FileError(f"{path}: a monitor's credentials: they cannot run a service")
+    return creds.service
+
+
+def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
     """Refuse what would expose the vehicle without TLS, or ask for TLS without a key pair."""
+    if tls is not None:
+        for flag, file in (("--tls-cert", tls.cert), ("--tls-key", tls.key), ("--tls-ca", tls.ca)):
+            if file is not None and not Path(file).is_file():
+                raise SecurityError(f"{flag} {file}: no such file")
     for ep in endpoints:
         proto = ep.partition("/")[0]
         if proto == "tls":
-            if not (tls_cert and tls_key):
+            if tls is None:
                 raise SecurityError(f"{ep}: a TLS endpoint needs --tls-cert and --tls-key")
         elif not is_loopback(ep):
             raise SecurityError(f"{ep}: listening beyond loopback needs TLS: use "
                                 f"tls/{ep.partition('/')[2]} with --tls-cert and --tls-key")
 
 
-def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None) -> Path:
-    """New random credentials for a router on `endpoints`; the file's path."""
+def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None,
+           local: str | None = None) -> Path:
+    """New random credentials for a router on `endpoints`; the file's path, named after
+    `local` (where this machine's processes join; default the first endpoint)."""
     creds = Credentials(
         vehicle=vehicle, endpoints=endpoints,
         service=Identity(user=SERVICE_USER, password=secrets.token_urlsafe(24)),
         monitor=Identity(user=MONITOR_USER, password=secrets.token_urlsafe(24)),
         tls_root_ca=tls_root_ca)
-    path = credentials_file(endpoints[0])
+    assert creds.service is not None
+    path = credentials_file(local or endpoints[0])
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    files = {
+        path: creds.model_dump_json(indent=1) + "\n",
+        monitor_file(path): creds.model_copy(update={"service": None}).model_dump_json(
+            indent=1, exclude_none=True) + "\n",
+        path.with_suffix(".users"): f"{creds.service.user}:{creds.service.password}\n"
+                                    f"{creds.monitor.user}:{creds.monitor.password}\n",
+    }
     old = os.umask(0o077)
     try:
-        write_atomically(path, creds.model_dump_json(indent=1) + "\n")
-        dictionary = path.with_suffix(".users")
-        write_atomically(dictionary, f"{creds.service.user}:{creds.service.password}\n"
-                                     f"{creds.monitor.user}:{creds.monitor.password}\n")
+        for file, text in files.items():
+            write_atomically(file, text)
+            os.chmod(file, 0o600)
     finally:
         os.umask(old)
-    os.chmod(path, 0o600)
-    os.chmod(dictionary, 0o600)
     return path
+
+
+def forget(path: Path) -> None:
+    """Remove what `create` wrote: the passwords die with the router."""
+    for file in (path, monitor_file(path), path.with_suffix(".users")):
+        file.unlink(missing_ok=True)
 
 
 def load(path: str | Path) -> Credentials:
@@ -107,10 +139,11 @@ def load(path: str | Path) -> Credentials:
         raise FileError(f"{path}: {describe(exc)}") from None
 
 
-def router_config(credentials_path: Path, tls_cert: str | None = None,
-                  tls_key: str | None = None) -> dict[str, Any]:
+def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[str, Any]:
     """The Zenoh config a router adds: who may join, and what each may do."""
     creds = load(credentials_path)
+    if creds.service is None:
+        raise SecurityError(f"{credentials_path}: a monitor's credentials cannot open a router")
     conf: dict[str, Any] = {
         "transport": {"auth": {"usrpwd": {
             "user": "router", "password": secrets.token_urlsafe(24),
@@ -132,9 +165,9 @@ def router_config(credentials_path: Path, tls_cert: str | None = None,
                          {"rules": ["watch-in", "watch-out"], "subjects": ["monitor"]}],
         },
     }
-    if tls_cert and tls_key:
-        conf["transport"]["link"] = {"tls": {"listen_certificate": tls_cert,
-                                             "listen_private_key": tls_key}}
+    if tls is not None:
+        conf["transport"]["link"] = {"tls": {"listen_certificate": tls.cert,
+                                             "listen_private_key": tls.key}}
     return conf
 
 

@@ -160,3 +160,26 @@ async def query_when_served(bus: Bus, topic, request, *, timeout_s: float,
             if exc.reason != "no_queryable" or time.monotonic() > deadline:
                 raise
             await asyncio.sleep(0.1)
+
+
+async def join_vehicle(endpoint: str, role: str = "service", *, within_s: float = 30.0) -> Bus:
+    """A client of a router that `auv run` or `auv launch` opened, as `role` (service or
+    monitor), once its credentials file is written and the router accepts it."""
+    from runtime import security
+    from runtime.bus import BusError
+
+    path = security.credentials_file(endpoint)
+    deadline = time.monotonic() + within_s
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"no credentials for {endpoint} after {within_s:g} s")
+        await asyncio.sleep(0.1)
+    identity = security.identity(security.load(path), role, path)
+    while True:
+        try:
+            return await Bus.open(BusConfig(connect=(endpoint,), connect_timeout_s=1.0,
+                                            extra=security.client_config(identity)), "auv1")
+        except BusError as exc:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"cannot join {endpoint}: {exc}") from None
+            await asyncio.sleep(0.2)

@@ -7,26 +7,27 @@ import math
 import os
 import signal
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from runtime.bus import Bus, BusConfig
 from schemas.files import load_yaml
 from schemas.frontseat import Mode
 from schemas.report import MissionReport
 from schemas.scenario import BoxTarget, Scenario
 from schemas.topics import FRONTSEAT_EVENT, MISSION_STATUS
 from sim_frontseat.world import World
-from tests.conftest import REPO, auv_command, child_env, free_port
+from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
 
 
 def run_auv(scenario: Path, tmp: Path, speed: float = 50,
             timeout_s: float = 400) -> tuple[subprocess.CompletedProcess, MissionReport]:
+    tmp.mkdir(parents=True, exist_ok=True)
     report = tmp / "report.json"
     res = subprocess.run(
         auv_command("run", "--scenario", str(scenario), "--speed", str(speed), "--report",
@@ -104,13 +105,16 @@ def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:
 @pytest.mark.timeout(300)
 def test_the_same_mission_completes_at_speed_10_and_50(tmp_path: Path):
     path, scenario = tiny_scenario(tmp_path)
+    outs = {speed: tmp_path / f"speed{speed}" for speed in (10, 50)}
+    # Side by side, each with its own router: speed 10 leaves the CPU mostly idle.
+    with ThreadPoolExecutor(2) as pool:
+        runs = {speed: pool.submit(run_auv, path, out, speed=speed)
+                for speed, out in outs.items()}
+        results = {speed: run.result() for speed, run in runs.items()}
     reports = {}
-    for speed in (10, 50):
-        out = tmp_path / f"speed{speed}"
-        out.mkdir()
-        res, reports[speed] = run_auv(path, out, speed=speed)
+    for speed, (res, reports[speed]) in results.items():
         assert res.returncode == 0
-        check_mission(reports[speed], scenario, out)
+        check_mission(reports[speed], scenario, outs[speed])
     slow, fast = reports[10], reports[50]
     assert len(slow.targets) == len(fast.targets) == 1
     assert slow.targets[0].center == pytest.approx(fast.targets[0].center, abs=0.5)
@@ -129,16 +133,9 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
                     str(report_file), "--listen", endpoint),
         cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, start_new_session=True)
+    bus = None
     try:
-        bus = None
-        for _ in range(100):
-            try:
-                bus = await Bus.open(BusConfig(connect=(endpoint,), connect_timeout_s=1.0),
-                                     "auv1")
-                break
-            except Exception:
-                await asyncio.sleep(0.2)
-        assert bus is not None
+        bus = await join_vehicle(endpoint)
         events = bus.subscribe(FRONTSEAT_EVENT)
         status = bus.subscribe(MISSION_STATUS)
         seen: list[str] = []
@@ -157,8 +154,11 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
                 if ev.mode is Mode.ENDED:
                     break
         await bus.close()
+        bus = None
         out, _ = proc.communicate(timeout=60)
     finally:
+        if bus is not None:
+            await bus.close()
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()

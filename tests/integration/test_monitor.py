@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import shutil
 import signal
 import subprocess
 from collections import defaultdict
@@ -32,7 +33,7 @@ from schemas.topics import (
     SETPOINT,
     Policy,
 )
-from tests.conftest import REPO, auv_command, child_env, free_port
+from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -52,26 +53,6 @@ def scenario_file(tmp: Path, **frontseat) -> Path:
     path = tmp / "watched.yaml"
     path.write_text(yaml.safe_dump(data))
     return path
-
-
-async def join(endpoint: str, role: str, **kw) -> Bus:
-    """A client of a router of ours, as `role`, once its credentials file is there."""
-    path = security.credentials_file(endpoint)
-    for _ in range(200):
-        if path.exists():
-            break
-        await asyncio.sleep(0.1)
-    creds = security.load(path)
-    identity = creds.service if role == "service" else creds.monitor
-    last: Exception | None = None
-    for _ in range(50):
-        try:
-            return await Bus.open(BusConfig(connect=(endpoint,), connect_timeout_s=1.0,
-                                            extra=security.client_config(identity)), "auv1")
-        except BusError as exc:
-            last = exc
-            await asyncio.sleep(0.2)
-    raise AssertionError(f"cannot join {endpoint}: {last}")
 
 
 def start(*args: str, log: Path) -> subprocess.Popen:
@@ -97,7 +78,7 @@ async def test_a_monitor_attached_mid_mission_shows_what_was_published(tmp_path:
                 log=tmp_path / "run.log")
     watcher = None
     try:
-        watcher = await join(endpoint, "monitor")
+        watcher = await join_vehicle(endpoint, "monitor")
         detections = watcher.subscribe(DETECTION)
         navs = watcher.subscribe(NAV, policy=Policy.LOSSLESS, capacity=100_000)
         statuses = watcher.subscribe(FRONTSEAT_STATUS)
@@ -152,13 +133,14 @@ async def test_the_monitor_identity_cannot_command_and_bad_credentials_are_refus
         "vehicle": "auv1", "router": {"listen": [endpoint]},
         "services": [{"name": "frontseat", "service": "frontseat", "params": params}]}))
     launcher = start("launch", str(launch_file), log=tmp_path / "launch.log")
-    async with await join(endpoint, "monitor") as watcher, \
-            await join(endpoint, "service") as crew:
+    async with await join_vehicle(endpoint, "monitor") as watcher, \
+            await join_vehicle(endpoint, "service") as crew:
         try:
             await _monitor_cannot_command(endpoint, watcher, crew)
         finally:
             stop(launcher)
-    assert not security.credentials_file(endpoint).exists()  # gone with the router
+    gone = security.credentials_file(endpoint)  # the passwords go with the router
+    assert not gone.exists() and not security.monitor_file(gone).exists()
 
 
 async def _monitor_cannot_command(endpoint: str, watcher: Bus, crew: Bus) -> None:
@@ -216,6 +198,77 @@ def test_listening_beyond_loopback_needs_tls(tmp_path: Path):
                          cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
     assert res.returncode != 0
     assert "needs TLS" in res.stdout + res.stderr
+
+
+def make_tls(tmp: Path) -> tuple[Path, Path, Path]:
+    """A CA and a router certificate it signed, for 127.0.0.1: (ca, cert, key)."""
+    if shutil.which("openssl") is None:
+        pytest.skip("needs the openssl command to make test certificates")
+
+    def ssl(*args: str) -> None:
+        subprocess.run(["openssl", *args], cwd=tmp, check=True, capture_output=True)
+
+    ssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem",
+        "-days", "1", "-subj", "/CN=test vehicle CA")
+    ssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "router.key", "-out", "router.csr",
+        "-subj", "/CN=localhost")
+    (tmp / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n"
+                                 "basicConstraints=CA:FALSE\n")
+    ssl("x509", "-req", "-in", "router.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+        "-CAcreateserial", "-out", "router.pem", "-days", "1", "-extfile", "ext.cnf")
+    return tmp / "ca.pem", tmp / "router.pem", tmp / "router.key"
+
+
+async def test_a_monitor_elsewhere_attaches_over_tls_with_the_monitor_file(tmp_path: Path):
+    ca, cert, key = make_tls(tmp_path)
+    plain, tls = f"tcp/127.0.0.1:{free_port()}", f"tls/127.0.0.1:{free_port()}"
+    launch_file = tmp_path / "launch.yaml"
+    params = {"scenario_file": str(scenario_file(tmp_path)), "speed": 5}
+    launch_file.write_text(yaml.safe_dump({
+        "vehicle": "auv1", "router": {"listen": [plain, tls]},
+        "services": [{"name": "frontseat", "service": "frontseat", "params": params}]}))
+    launcher = start("launch", str(launch_file), "--tls-cert", str(cert), "--tls-key", str(key),
+                     log=tmp_path / "launch.log")
+    try:
+        full = security.credentials_file(plain)
+        for _ in range(200):
+            if security.monitor_file(full).exists():
+                break
+            await asyncio.sleep(0.1)
+        # What an operator carries to another host: the monitor's file, and the CA.
+        carried = tmp_path / "carried.json"
+        shutil.copy(security.monitor_file(full), carried)
+        assert oct(security.monitor_file(full).stat().st_mode & 0o777) == "0o600"
+        assert "service" not in json.loads(carried.read_text())
+        elsewhere = {**child_env(), "AUV_HOME": str(tmp_path / "elsewhere")}
+
+        def monitor(*extra: str) -> subprocess.CompletedProcess:
+            return subprocess.run(
+                auv_command("monitor", "--connect", tls, "--once", "--json",
+                            "--connect-timeout", "3", *extra),
+                cwd=REPO, env=elsewhere, capture_output=True, text=True, timeout=60)
+
+        res = None
+        for _ in range(10):
+            res = await asyncio.to_thread(monitor, "--credentials", str(carried),
+                                          "--tls-ca", str(ca))
+            if res.returncode == 0 and MonitorSnapshot.model_validate_json(res.stdout).nav:
+                break
+            await asyncio.sleep(0.5)
+        assert res.returncode == 0, res.stderr
+        snap = MonitorSnapshot.model_validate_json(res.stdout)
+        assert snap.nav is not None and snap.mode is not None
+        # Without the credentials the router refuses it, TLS or not.
+        refused = await asyncio.to_thread(monitor, "--tls-ca", str(ca))
+        assert refused.returncode != 0
+        # The monitor's file cannot run a service.
+        svc = await asyncio.to_thread(
+            subprocess.run, auv_command("service", "planner", "--connect", plain,
+                                        "--credentials", str(carried)),
+            cwd=REPO, env=elsewhere, capture_output=True, text=True, timeout=60)
+        assert svc.returncode != 0 and "cannot run a service" in svc.stderr
+    finally:
+        stop(launcher)
 
 
 def per_key(path: Path) -> dict[str, list[bytes]]:
