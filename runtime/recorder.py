@@ -46,6 +46,9 @@ from schemas.topics import (
 TRAJECTORY_PERIOD_S = 1.0  # mission time between trajectory rows
 FOLLOWING_SETTLE_M = 30.0  # cross-track counts from this far along each path
 
+# The name `auv run` is seen by (the frontseat waits for it, the monitor lists it).
+PRESENCE = "run"
+
 
 @dataclass
 class Flown:
@@ -89,7 +92,7 @@ class MissionRecorder:
 
     async def run(self) -> None:
         """Listen until cancelled."""
-        self.presence = self.bus.declare_presence("recorder")
+        self.presence = self.bus.declare_presence(PRESENCE)
         subs = {
             # Every navigation sample, not the newest: the trajectory is at 1 Hz without gaps.
             "nav": self.bus.subscribe(NAV, policy=Policy.LOSSLESS, capacity=4096),

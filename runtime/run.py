@@ -24,7 +24,7 @@ from runtime import security
 from runtime.bus import Bus, BusConfig
 from runtime.files import write_atomically
 from runtime.launch import Supervisor, attach_hint
-from runtime.recorder import MissionRecorder
+from runtime.recorder import PRESENCE, MissionRecorder
 from schemas.files import load_yaml
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
@@ -55,7 +55,7 @@ def configure_services(launch: LaunchFile, scenario: Scenario, scenario_file: Pa
         "frontseat": {"scenario_file": str(scenario_file.resolve()), "speed": speed,
                       "timeline": str(run_dir / f"{name}.timeline.json"),
                       "trajectory": str(run_dir / f"{name}.trajectory.json"),
-                      "wait_for": [*others, "recorder"]},
+                      "wait_for": [*others, PRESENCE]},
         "detector": {"mission": mission},
         "mission": {"mission": mission, "checkpoint": str(run_dir / f"{name}.checkpoint.json")},
     }

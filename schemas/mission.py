@@ -31,6 +31,8 @@ class MissionStatus(Message):
     subareas_done: int = Field(ge=0)
     subareas_skipped: int = Field(default=0, ge=0)
     current: str | None = Field(default=None, description="label of the subarea being flown")
+    planning: str | None = Field(default=None,
+                                 description="label of the subarea whose paths are being planned")
     detail: str = Field(default="", max_length=500)
 
 

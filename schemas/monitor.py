@@ -24,7 +24,8 @@ class MissionView(Model):
     subareas_done: int
     subareas_total: int
     subareas_skipped: int
-    current: str | None
+    current: str | None = Field(description="the subarea being flown")
+    planning: str | None = Field(description="the subarea being planned, ahead of it")
     detail: str
 
 

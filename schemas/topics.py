@@ -140,7 +140,7 @@ HEALTH = Topic(
 )
 LOG = Topic(
     "log", "auv/{vehicle}/log/{service}", "each service's log records",
-    LogRecord, Policy.LOSSLESS, capacity=4096,
+    LogRecord, Policy.LOSSLESS, capacity=4096, retained=8,  # a late monitor sees the latest
 )
 
 PLAN = QueryTopic(

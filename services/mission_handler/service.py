@@ -84,7 +84,7 @@ class MissionHandler(Service):
         self.status: FrontseatStatus | None = None
         self.bathymetry: BathymetryModel | None = None
         self.phase = Phase.WAITING
-        self.current: str | None = None
+        self.planning: str | None = None  # the subarea whose paths are being planned
         self.tail: Pose | None = None  # where the last path sent to the follower ends
         self.sent: list[tuple[str, float, str]] = []  # follower paths: id, length, kind
         self.progress_id: str | None = None
@@ -137,11 +137,25 @@ class MissionHandler(Service):
         pub = self.ctx.publisher(MISSION_STATUS)
         async for t in self.ctx.clock.every(STATUS_PERIOD_S):
             subs = self.state.subareas
+            flying = self._flying()
+            phase = self.phase
+            if phase in (Phase.PLANNING, Phase.INSPECTING, Phase.FILLING):
+                # The phase is what the vehicle is doing; planning runs ahead of it.
+                phase = (Phase.PLANNING if flying is None else
+                         Phase.INSPECTING if flying.kind == "inspect" else Phase.FILLING)
             pub.put(MissionStatus(
-                t_s=t, phase=self.phase, subareas_total=len(subs),
+                t_s=t, phase=phase, subareas_total=len(subs),
                 subareas_done=sum(s.status == "done" for s in subs),
                 subareas_skipped=sum(s.status == "skipped" for s in subs),
-                current=self.current, detail=self.ctx.detail[:500]))
+                current=flying.label if flying else None, planning=self.planning,
+                detail=self.ctx.detail[:500]))
+
+    def _flying(self) -> SubareaState | None:
+        """The subarea whose path the follower is on (None: a hold path, or nothing yet)."""
+        if self.progress_id is None:
+            return None
+        label = self.progress_id.partition("/")[0]  # path ids are label/what/seq
+        return next((s for s in self.state.subareas if s.label == label), None)
 
     # -- the mission ----------------------------------------------------------------------------
 
@@ -183,7 +197,7 @@ class MissionHandler(Service):
         self.state.mission_done = True
         self._save()
         self.phase = Phase.DONE
-        self.current = None
+        self.planning = None
         self.log.info("mission_done", summary=self._summary())
 
     async def _wait_for_handover(self) -> float:
@@ -230,7 +244,7 @@ class MissionHandler(Service):
     # -- flying a subarea -------------------------------------------------------------------------
 
     async def _fly(self, sub: SubareaState) -> None:
-        self.current = sub.label
+        self.planning = sub.label
         self.phase = Phase.INSPECTING if sub.kind == "inspect" else Phase.FILLING
         ids: list[str] = []
         for k, (a, b) in enumerate(sub.lines):
@@ -240,6 +254,7 @@ class MissionHandler(Service):
                 transit = await self._plan_to(entry, sub, k)
             except Unreachable as exc:
                 sub.status, sub.reason = "skipped", str(exc)
+                self.planning = None
                 self._save()
                 # Lines already sent stay queued: they are flyable, and the tail is theirs.
                 self.log.warning("subarea_skipped", label=sub.label, reason=sub.reason,
@@ -254,6 +269,7 @@ class MissionHandler(Service):
             ids.append(self._send(line, sub.kind, sub))
         sub.status = "planned"
         sub.path_ids = ids
+        self.planning = None
         self._save()
         self._mark_done()
 

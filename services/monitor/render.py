@@ -16,16 +16,16 @@ def render(s: MonitorSnapshot, width: int = 120) -> str:
                f"{_f(s.t_s, '.1f', ' s')}")
     n = s.nav
     if n:
-        out.append(f"position  N {n.north_m:9.1f} m  E {n.east_m:9.1f} m   depth {n.depth_m:6.1f} m"
-                   f"   altitude {_f(n.altitude_m, '6.1f', ' m')}   heading {n.heading_deg:5.1f}"
-                   f" deg   {n.surge_mps:.2f} m/s")
+        out.append(f"position  N {n.north_m:7.1f} m  E {n.east_m:7.1f} m  depth {n.depth_m:5.1f} m"
+                   f"  altitude {_f(n.altitude_m, '5.1f', ' m')}  heading {n.heading_deg:5.1f}"
+                   f" deg  {n.surge_mps:.2f} m/s")
     else:
         out.append("position  (no navigation yet)")
     m = s.mission
     if m:
         skipped = f", {m.subareas_skipped} skipped" if m.subareas_skipped else ""
         out.append(f"mission   {m.phase.value:10s} subareas {m.subareas_done}/{m.subareas_total}"
-                   f"{skipped}   now {m.current or '-'}")
+                   f"{skipped}   flying {m.current or '-'}   planning {m.planning or '-'}")
     else:
         out.append("mission   (no mission status yet)")
     out.append("")
@@ -44,7 +44,7 @@ def render(s: MonitorSnapshot, width: int = 120) -> str:
         rout = sum(v for k, v in sv.rates_hz.items() if k.startswith("out "))
         out.append(f"{sv.name:12s} {'yes' if sv.alive else 'NO':5s} {sv.state or '-':9s} "
                    f"{sv.pid or '-':>7} {_f(sv.uptime_s, '.0f'):>7s} {rin:9.1f} {rout:7.1f} "
-                   f"{sum(sv.rejected.values()):9d}  {sv.detail[:40]}")
+                   f"{sum(sv.rejected.values()):9d}  {sv.detail}")
     out.append("")
     out.append("latest log records")
     for r in s.logs:

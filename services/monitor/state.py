@@ -81,7 +81,7 @@ class MonitorState:
             mission=MissionView(phase=ms.phase, subareas_done=ms.subareas_done,
                                 subareas_total=ms.subareas_total,
                                 subareas_skipped=ms.subareas_skipped, current=ms.current,
-                                detail=ms.detail) if ms else None,
+                                planning=ms.planning, detail=ms.detail) if ms else None,
             targets=[TargetView(id=t.id, center_m=t.center_m, size_m=t.size_m,
                                 yaw_deg=round(math.degrees(t.yaw_rad) % 180.0, 1),
                                 top_depth_m=t.top_depth_m)
