@@ -17,7 +17,7 @@ import numpy as np
 
 from runtime.bus import Bus
 from runtime.recording import topic_of
-from schemas.topics import QUERIES, TOPICS, Topic
+from schemas.topics import QUERIES, TOPICS, Policy, Topic
 
 
 class UnknownTopic(Exception):
@@ -53,19 +53,21 @@ async def list_topics(bus: Bus, seconds: float, out: IO[str] = sys.stdout) -> in
     counts: Counter[str] = Counter()
     sub = bus.subscribe_raw()
 
-    async def count() -> None:
-        async for s in sub:
-            counts[s.key] += 1
+    try:
+        async with asyncio.timeout(seconds):
+            async for s in sub:
+                counts[s.key] += 1
+    except TimeoutError:
+        pass
+    def here(pattern: str) -> str:
+        return pattern.replace("{vehicle}", bus.vehicle)
 
-    task = asyncio.create_task(count())
-    await asyncio.sleep(seconds)
-    task.cancel()
     out.write(f"{'name':18s} {'key':34s} {'type':16s} {'policy':9s} retained\n")
     for t in TOPICS.values():
-        out.write(f"{t.name:18s} {t.pattern:34s} {t.type.__name__:16s} {t.policy.value:9s} "
+        out.write(f"{t.name:18s} {here(t.pattern):34s} {t.type.__name__:16s} {t.policy.value:9s} "
                   f"{t.retained or '-'}\n")
     for q in QUERIES.values():
-        out.write(f"{q.name:18s} {q.pattern:34s} {q.request.__name__ + '?':16s} query\n")
+        out.write(f"{q.name:18s} {here(q.pattern):34s} {q.request.__name__ + '?':16s} query\n")
     out.write(f"\nheard in {seconds:g} s on auv/{bus.vehicle}/**:\n")
     for key, n in sorted(counts.items()):
         out.write(f"  {key:44s} {n:7d}  {n / seconds:8.1f} msg/s\n")
@@ -97,16 +99,16 @@ async def hz(bus: Bus, name: str, *, seconds: float | None, out: IO[str] = sys.s
 
     async def count() -> None:
         nonlocal n, first_t, last_t
-        async for msg in bus.subscribe(topic, **parts):
+        # Every sample, not the newest: a rate counts them all.
+        async for msg in bus.subscribe(topic, policy=Policy.LOSSLESS, capacity=16384, **parts):
             n += 1
             t = getattr(msg, "t_s", None)
             if isinstance(t, float):
                 first_t = t if first_t is None else first_t
                 last_t = t
 
-    task = asyncio.create_task(count())
-    start = time.monotonic()
-    try:
+    async def report() -> None:
+        start = time.monotonic()
         while seconds is None or time.monotonic() - start < seconds:
             before = n
             await asyncio.sleep(1.0)
@@ -115,6 +117,9 @@ async def hz(bus: Bus, name: str, *, seconds: float | None, out: IO[str] = sys.s
                 mission = f", {(n - 1) / (last_t - first_t):.2f} per mission s"
             out.write(f"{topic.name}: {n - before} msg/s wall{mission}\n")
             out.flush()
-    finally:
-        task.cancel()
+
+    async with asyncio.TaskGroup() as tg:
+        counting = tg.create_task(count())
+        await report()
+        counting.cancel()
     return 0
