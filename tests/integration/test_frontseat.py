@@ -114,7 +114,9 @@ async def test_silence_mid_way_gives_loiter_and_a_request_gives_control_back(
 
 
 async def test_bad_setpoints_never_break_the_envelope(procs, endpoint, client: Bus):
-    scenario = small()
+    # A setpoint timeout of 6 s is 120 ms of wall time at speed 50: a loaded machine's pause
+    # must not end the test in LOITER before the envelope is tried.
+    scenario = small(setpoint_timeout=6.0)
     start_frontseat(procs, endpoint, scenario, speed=50)
     vehicle = scenario.vehicle
     key = SETPOINT.key("t1")
