@@ -18,6 +18,7 @@ import yaml
 from pydantic import ValidationError
 
 from runtime import log as logging_setup
+from runtime import security
 from runtime.runner import EXIT_CONFIG
 from schemas.files import FileError, describe, load_yaml
 from schemas.launch import DEFAULT_ENDPOINT, LaunchFile
@@ -52,7 +53,19 @@ def _tls_files(args: argparse.Namespace) -> TlsFiles | None:
         return None
     if not (args.tls_cert and args.tls_key):
         raise ValueError("--tls-cert and --tls-key go together")
-    return TlsFiles(cert=args.tls_cert, key=args.tls_key, ca=args.tls_ca)
+    # Absolute: the credentials file hands the CA's path to clients started elsewhere.
+    return TlsFiles(cert=str(Path(args.tls_cert).resolve()), key=str(Path(args.tls_key).resolve()),
+                    ca=str(Path(args.tls_ca).resolve()) if args.tls_ca else None)
+
+
+def _open_router_problem(listen: list[str]) -> str | None:
+    """Why a router without authentication (`auv frontseat`, `auv replay` alone) must not
+    listen there: anyone who reached it could command the vehicle."""
+    for ep in listen:
+        if not security.is_loopback(ep):
+            return (f"{ep}: this router has no authentication, so it listens on loopback only;"
+                    f" `auv launch` opens one others may join")
+    return None
 
 
 def client_security(role: str, endpoint: str, credentials: str | None = None,
@@ -62,13 +75,12 @@ def client_security(role: str, endpoint: str, credentials: str | None = None,
     credentials from the file given, or $AUV_CREDENTIALS, or the one the launcher wrote for
     that endpoint on this machine; none when there is no such file (a router without
     authentication, e.g. a lone `auv frontseat`)."""
-    from runtime import security
 
     path = credentials or os.environ.get("AUV_CREDENTIALS")
     if path is None:
         found = security.credentials_file(endpoint)
         if not found.exists():
-            return {}
+            return security.tls_client_config(tls_ca) if tls_ca else {}
         path = str(found)
     creds = security.load(path)
     if role == "observer":  # as the vehicle when it may, else as a monitor
@@ -139,7 +151,10 @@ def cmd_frontseat(args: argparse.Namespace) -> int:
     if args.connect:
         bus = BusConfig(mode="client", connect=tuple(args.connect))
     else:  # alone: it is its own router
-        bus = BusConfig(mode="router", listen=tuple(args.listen or [DEFAULT_ENDPOINT]))
+        listen = args.listen or [DEFAULT_ENDPOINT]
+        if problem := _open_router_problem(listen):
+            return _fail(problem)
+        bus = BusConfig(mode="router", listen=tuple(listen))
     config = ServiceConfig(name="frontseat", vehicle=args.vehicle, bus=bus, clock="wall",
                            log_level=args.log_level)
     return asyncio.run(serve(cls, params, config))
@@ -155,7 +170,9 @@ def cmd_launch(args: argparse.Namespace) -> int:
     logging_setup.configure(service="launch", vehicle=spec.vehicle, level=spec.log_level)
     try:
         tls = _tls_files(args)
-    except ValueError as exc:
+        if spec.router is not None:
+            security.check_listen(args.listen or spec.router.listen, tls)
+    except (ValueError, security.SecurityError) as exc:
         return _fail(str(exc))
     return asyncio.run(launch(spec, listen=args.listen, tls=tls))
 
@@ -167,7 +184,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _fail(f"--speed must be positive, got {args.speed:g}")
     try:
         tls = _tls_files(args)
-    except ValueError as exc:
+        security.check_listen(args.listen or [DEFAULT_ENDPOINT], tls)
+    except (ValueError, security.SecurityError) as exc:
         return _fail(str(exc))
     logging_setup.configure(service="run", vehicle="auv1", level="warning")
     try:
@@ -188,6 +206,8 @@ def cmd_monitor(args: argparse.Namespace) -> int:
     from runtime.bus import BusConfig
     from runtime.runner import ServiceConfig, serve
 
+    if args.refresh <= 0:
+        return _fail(f"--refresh must be positive, got {args.refresh:g}")
     cls = plugins.load("monitor")
     endpoint = args.connect or DEFAULT_ENDPOINT
     try:
@@ -235,7 +255,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
             extra = client_security("service", args.connect[0], args.credentials)
             config = BusConfig(connect=tuple(args.connect), extra=extra)
         else:  # alone: its own router, as a recorded vehicle would have
-            config = BusConfig(mode="router", listen=tuple(args.listen or [DEFAULT_ENDPOINT]))
+            listen = args.listen or [DEFAULT_ENDPOINT]
+            if problem := _open_router_problem(listen):
+                return _fail(problem)
+            config = BusConfig(mode="router", listen=tuple(listen))
         try:
             bus = await Bus.open(config, args.vehicle)
         except BusError as exc:

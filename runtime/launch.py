@@ -25,6 +25,7 @@ import structlog
 from runtime import security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.runner import EXIT_CONFIG
+from schemas.files import FileError
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.security import TlsFiles
 
@@ -132,7 +133,7 @@ class Supervisor:
                     BusConfig(mode="router", listen=tuple(self.listen), extra=conf),
                     self.launch.vehicle,
                 )
-            except (BusError, security.SecurityError) as exc:
+            except (BusError, security.SecurityError, FileError, OSError) as exc:
                 self.log.error("router_failed", error=str(exc))
                 self._forget_credentials()
                 return EXIT_CONFIG

@@ -9,16 +9,20 @@ the same bytes in the same order.
 from __future__ import annotations
 
 import json
+import struct
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from mcap.reader import make_reader
+from mcap.exceptions import EndOfFile, McapError
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
 
 from runtime.codec import encoding_of
+from schemas.files import FileError
 from schemas.topics import TOPICS, Topic
 
 PROFILE = "auv-backseat"
@@ -85,10 +89,37 @@ class McapRecorder:
 
 
 def read(path: str | Path) -> Iterator[Recorded]:
-    """Every message of a recording, in the order it was heard."""
-    with Path(path).open("rb") as f:
-        reader = make_reader(f)
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            yield Recorded(key=channel.topic, payload=message.data,
-                           schema=schema.name if schema else "",
-                           log_time_ns=message.log_time)
+    """Every message of a recording, in the order it was heard. A recording that was never
+    finished (its recorder killed) is read as a stream, up to where it stops."""
+    path = Path(path)
+    try:
+        f = path.open("rb")
+    except OSError as exc:
+        raise FileError(f"{path}: cannot read: {exc.strerror}") from None
+    with f:
+        given = 0
+        try:
+            for rec in _recorded(make_reader(f).iter_messages(log_time_order=True)):
+                given += 1
+                yield rec
+            return
+        except (McapError, struct.error, ValueError) as exc:
+            if given:
+                raise FileError(f"{path}: damaged after {given} messages: {exc}") from None
+        f.seek(0)  # no summary at the end: read it from the start
+        try:
+            for rec in _recorded(NonSeekingReader(f).iter_messages(log_time_order=False)):
+                given += 1
+                yield rec
+        except EndOfFile:
+            return  # cut short: everything before the cut
+        except (McapError, struct.error, ValueError) as exc:
+            if not given:
+                raise FileError(f"{path}: not an MCAP recording ({exc})") from None
+            raise FileError(f"{path}: damaged after {given} messages: {exc}") from None
+
+
+def _recorded(messages: Iterator[tuple[Schema | None, Channel, Message]]) -> Iterator[Recorded]:
+    for schema, channel, message in messages:
+        yield Recorded(key=channel.topic, payload=message.data,
+                       schema=schema.name if schema else "", log_time_ns=message.log_time)

@@ -21,10 +21,11 @@ from typing import IO, Any
 import structlog
 
 from runtime import security
-from runtime.bus import Bus, BusConfig
+from runtime.bus import Bus, BusConfig, BusError
 from runtime.files import write_atomically
 from runtime.launch import Supervisor, attach_hint
 from runtime.recorder import PRESENCE, MissionRecorder
+from runtime.runner import EXIT_NO_BUS
 from schemas.files import load_yaml
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
@@ -195,7 +196,14 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 creds = security.load(sup.credentials)
                 extra = security.client_config(
                     security.identity(creds, "service", sup.credentials), creds.tls_root_ca)
-                bus = await Bus.open(BusConfig(connect=(attach,), extra=extra), launch.vehicle)
+                try:
+                    bus = await Bus.open(BusConfig(connect=(attach,), extra=extra),
+                                         launch.vehicle)
+                except BusError as exc:
+                    out.write(f"auv run: cannot join its own router at {attach}: {exc}\n")
+                    sup.finished.set()
+                    await supervising
+                    return EXIT_NO_BUS
                 rec = MissionRecorder(bus, scenario)
                 recording = tg.create_task(rec.run())
 

@@ -2,11 +2,11 @@
 
 Every client proves who it is with a Zenoh user and password; the router's access control
 gives the vehicle's services the run of `auv/**`, and a monitor only what it needs to watch:
-to subscribe and query (and be sent data, replies and liveliness), never to publish, reply or
-declare a queryable. The credentials live in a file of mode 0600 under ~/.auv (or $AUV_HOME),
-named after the router's endpoint, where a monitor on the same machine finds them; a second
-file beside it holds only the monitor's identity, for an operator elsewhere. Listening beyond
-loopback needs TLS.
+to subscribe, watch liveliness and ask publishers for their cached samples, never to publish,
+query a service, reply or declare a queryable. The credentials live in a file of mode 0600
+under ~/.auv (or $AUV_HOME), named after the router's endpoint, where a monitor on the same
+machine finds them; a second file beside it holds only the monitor's identity, for an
+operator elsewhere. Listening beyond loopback needs TLS.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import ipaddress
 import os
 import secrets
+import socket
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +28,14 @@ SERVICE_USER = "vehicle"
 MONITOR_USER = "monitor"
 # Advanced publishers (retained topics) keep their cache under verbatim `@adv` chunks,
 # which `**` does not match.
-KEYS = ["auv/**", "auv/**/@adv/**", "@adv/**"]
+HISTORY = ["auv/**/@adv/**", "@adv/**"]
+KEYS = ["auv/**", *HISTORY]
 ALL = ["put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
        "liveliness_token", "liveliness_query", "declare_liveliness_subscriber"]
-WATCH_IN = ["declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query"]
+# A monitor subscribes and watches liveliness anywhere, but queries only the publishers'
+# caches (what a late subscriber asks for): a query to a service, e.g. a plan, is a command.
+WATCH_IN = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"]
+WATCH_HISTORY = ["query"]
 WATCH_OUT = ["put", "delete", "reply", "liveliness_token"]
 
 
@@ -84,6 +89,10 @@ def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
         for flag, file in (("--tls-cert", tls.cert), ("--tls-key", tls.key), ("--tls-ca", tls.ca)):
             if file is not None and not Path(file).is_file():
                 raise SecurityError(f"{flag} {file}: no such file")
+    plain = [ep for ep in endpoints if not ep.startswith("tls/") and is_loopback(ep)]
+    if tls is not None and tls.ca is None and not plain:
+        raise SecurityError("the vehicle's own processes would join over TLS too: give "
+                            "--tls-ca, or add a plain loopback --listen")
     for ep in endpoints:
         proto = ep.partition("/")[0]
         if proto == "tls":
@@ -105,7 +114,12 @@ def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None,
         tls_root_ca=tls_root_ca)
     assert creds.service is not None
     path = credentials_file(local or endpoints[0])
+    if path.exists() and _listening(local or endpoints[0]):
+        # Another router's: overwriting would lock its own services out.
+        raise SecurityError(f"{local or endpoints[0]}: a router already listens there "
+                            f"(its credentials: {path})")
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    os.chmod(path.parent, 0o700)
     files = {
         path: creds.model_dump_json(indent=1) + "\n",
         monitor_file(path): creds.model_copy(update={"service": None}).model_dump_json(
@@ -118,9 +132,25 @@ def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None,
         for file, text in files.items():
             write_atomically(file, text)
             os.chmod(file, 0o600)
+    except OSError:
+        forget(path)  # no half-written secrets left behind
+        raise
     finally:
         os.umask(old)
     return path
+
+
+def _listening(endpoint: str) -> bool:
+    """Whether something accepts TCP connections at a tcp/ or tls/ endpoint."""
+    proto, host, port = _host_port(endpoint)
+    if proto not in ("tcp", "tls") or not port.isdigit():
+        return False
+    host = "127.0.0.1" if host in ("0.0.0.0", "") else "::1" if host == "::" else host
+    try:
+        with socket.create_connection((host, int(port)), timeout=0.5):
+            return True
+    except OSError:
+        return False
 
 
 def forget(path: Path) -> None:
@@ -156,13 +186,16 @@ def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[s
                  "permission": "allow", "key_exprs": KEYS},
                 {"id": "watch-in", "messages": WATCH_IN, "flows": ["ingress"],
                  "permission": "allow", "key_exprs": KEYS},
+                {"id": "watch-history", "messages": WATCH_HISTORY, "flows": ["ingress"],
+                 "permission": "allow", "key_exprs": HISTORY},
                 {"id": "watch-out", "messages": WATCH_OUT, "flows": ["egress"],
                  "permission": "allow", "key_exprs": KEYS},
             ],
             "subjects": [{"id": "vehicle", "usernames": [creds.service.user]},
                          {"id": "monitor", "usernames": [creds.monitor.user]}],
             "policies": [{"rules": ["all"], "subjects": ["vehicle"]},
-                         {"rules": ["watch-in", "watch-out"], "subjects": ["monitor"]}],
+                         {"rules": ["watch-in", "watch-history", "watch-out"],
+                          "subjects": ["monitor"]}],
         },
     }
     if tls is not None:
@@ -171,9 +204,12 @@ def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[s
     return conf
 
 
+def tls_client_config(tls_root_ca: str) -> dict[str, Any]:
+    return {"transport": {"link": {"tls": {"root_ca_certificate": tls_root_ca}}}}
+
+
 def client_config(identity: Identity, tls_root_ca: str | None = None) -> dict[str, Any]:
-    conf: dict[str, Any] = {"transport": {"auth": {"usrpwd": {
-        "user": identity.user, "password": identity.password}}}}
-    if tls_root_ca:
-        conf["transport"]["link"] = {"tls": {"root_ca_certificate": tls_root_ca}}
+    conf = tls_client_config(tls_root_ca) if tls_root_ca else {"transport": {}}
+    conf["transport"]["auth"] = {"usrpwd": {"user": identity.user,
+                                            "password": identity.password}}
     return conf

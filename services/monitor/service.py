@@ -47,7 +47,7 @@ class Monitor(Service):
             (self.ctx.subscribe(MISSION_STATUS), lambda m: setattr(st, "mission", m)),
             (self.ctx.subscribe(DETECTION), lambda m: setattr(st, "detection", m)),
             (self.ctx.subscribe(HEALTH), st.on_health),
-            (self.ctx.subscribe(LOG), st.logs.append),
+            (self.ctx.subscribe(LOG), st.on_log),
         ]
         async with asyncio.TaskGroup() as tg:
             tasks = [tg.create_task(self._feed(sub, handle)) for sub, handle in feeds]

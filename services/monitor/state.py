@@ -6,8 +6,8 @@ records of each service (messages counted over its uptime), not from our own sam
 
 from __future__ import annotations
 
+import bisect
 import math
-from collections import deque
 from datetime import UTC, datetime
 
 from schemas.detection import DetectionReport
@@ -38,7 +38,14 @@ class MonitorState:
         self.health: dict[str, Health] = {}
         self.rates: dict[str, dict[str, float]] = {}
         self.alive: dict[str, bool] = {}
-        self.logs: deque[LogRecord] = deque(maxlen=log_lines)
+        self.logs: list[LogRecord] = []  # the newest `log_lines`, oldest first
+        self._log_lines = log_lines
+
+    def on_log(self, record: LogRecord) -> None:
+        # A late monitor gets each service's cached records in a burst, service by service:
+        # keep the newest by time, not the last to arrive.
+        bisect.insort(self.logs, record, key=lambda r: r.wall)
+        del self.logs[:-self._log_lines]
 
     def on_health(self, h: Health) -> None:
         before = self.health.get(h.service)
@@ -91,5 +98,5 @@ class MonitorState:
             services=services,
             logs=[LogView(service=r.service, level=r.level, event=r.event, t_s=r.t_s,
                           wall=r.wall, fields=r.fields)
-                  for r in sorted(self.logs, key=lambda r: r.wall)],
+                  for r in self.logs],
         )

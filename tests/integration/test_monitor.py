@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from runtime import security
-from runtime.bus import Bus, BusConfig, BusError, QueryFailed
+from runtime.bus import Bus, BusConfig, BusError, QueryFailed, QueryFailure
 from runtime.recording import read
 from schemas.detection import DetectionReport
 from schemas.frontseat import FrontseatCommand, Mode
@@ -33,7 +33,14 @@ from schemas.topics import (
     SETPOINT,
     Policy,
 )
-from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
+from tests.conftest import (
+    REPO,
+    auv_command,
+    child_env,
+    free_port,
+    join_vehicle,
+    query_when_served,
+)
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -136,6 +143,13 @@ async def test_the_monitor_identity_cannot_command_and_bad_credentials_are_refus
     async with await join_vehicle(endpoint, "monitor") as watcher, \
             await join_vehicle(endpoint, "service") as crew:
         try:
+            # A second launcher on the same endpoint is refused and leaves the first's
+            # credentials alone: its services keep joining.
+            second = await asyncio.to_thread(
+                subprocess.run, auv_command("launch", str(launch_file)), cwd=REPO,
+                env=child_env(), capture_output=True, text=True, timeout=60)
+            assert second.returncode != 0 and "already listens" in second.stderr
+            assert security.credentials_file(endpoint).exists()
             await _monitor_cannot_command(endpoint, watcher, crew)
         finally:
             stop(launcher)
@@ -179,6 +193,22 @@ async def _monitor_cannot_command(endpoint: str, watcher: Bus, crew: Bus) -> Non
     with pytest.raises(QueryFailed) as err:
         await crew.query(PLAN, req, timeout_s=3)
     assert err.value.reason == "no_queryable"  # the monitor's queryable never existed
+    # Nor may the monitor ask the vehicle's services anything: a plan request is a command.
+    asked: list[str] = []
+
+    async def planner(request: PlanRequest):
+        asked.append(request.request_id)
+        raise QueryFailure("no_path", "a test planner")
+
+    async with asyncio.TaskGroup() as tg:
+        serving = tg.create_task(crew.queryable(PLAN).serve(planner))
+        with pytest.raises(QueryFailed) as err:
+            await query_when_served(crew, PLAN, req, timeout_s=3)
+        assert err.value.reason == "no_path" and asked == ["x"]  # the crew's reaches it
+        with pytest.raises(QueryFailed) as err:
+            await watcher.query(PLAN, req.model_copy(update={"request_id": "m"}), timeout_s=2)
+        assert err.value.reason != "no_path" and asked == ["x"]  # the monitor's never does
+        serving.cancel()
     # The vehicle's own identity is obeyed: control back, then setpoints.
     crew.publisher(FRONTSEAT_COMMAND).put(FrontseatCommand(t_s=after.t_s,
                                                            kind="request_control"))
@@ -198,6 +228,13 @@ def test_listening_beyond_loopback_needs_tls(tmp_path: Path):
                          cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
     assert res.returncode != 0
     assert "needs TLS" in res.stdout + res.stderr
+    # Routers without authentication do not listen beyond loopback at all.
+    for cmd in (("frontseat", "--scenario", str(scenario_file(tmp_path))),
+                ("replay", str(tmp_path / "watched.yaml"))):
+        res = subprocess.run(auv_command(*cmd, "--listen", f"tcp/0.0.0.0:{free_port()}"),
+                             cwd=REPO, env=child_env(), capture_output=True, text=True,
+                             timeout=60)
+        assert res.returncode == 2 and "loopback only" in res.stderr, res.stderr
 
 
 def make_tls(tmp: Path) -> tuple[Path, Path, Path]:
@@ -305,6 +342,19 @@ async def test_a_recorded_mission_replays_the_same_messages_in_the_same_order(tm
     assert await asyncio.to_thread(replay.wait, 120) == 0
     await asyncio.sleep(1.0)
     stop(recorder)
+    # Not a recording, or one cut short (a recorder killed mid-write): one line, or what
+    # was there before the cut.
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(os.urandom(3000))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(first.read_bytes()[: first.stat().st_size // 2])
+    assert 0 < sum(1 for _ in read(cut)) < sum(len(v) for v in original.values())
+    res = await asyncio.to_thread(
+        subprocess.run,
+        auv_command("replay", str(junk), "--listen", f"tcp/127.0.0.1:{free_port()}"),
+        cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "not an MCAP recording" in res.stderr
+    assert "Traceback" not in res.stderr
     again = per_key(second)
     again.pop("auv/auv1/health/again", None)  # its own health, not the recording's
     again.pop("auv/auv1/log/again", None)
