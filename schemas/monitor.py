@@ -55,6 +55,13 @@ class ServiceView(Model):
     detail: str = ""
 
 
+class EventView(Model):
+    t_s: float = Field(description="mission time, s")
+    kind: str
+    mode: Mode = Field(description="the mode after the event")
+    reason: str = ""
+
+
 class LogView(Model):
     service: str
     level: str
@@ -76,4 +83,6 @@ class MonitorSnapshot(Model):
     targets: list[TargetView] = Field(default_factory=list)
     gaps: list[GapView] = Field(default_factory=list)
     services: list[ServiceView] = Field(default_factory=list)
+    events: list[EventView] = Field(default_factory=list,
+                                    description="the frontseat's latest events, the newest last")
     logs: list[LogView] = Field(default_factory=list, description="the newest last")

@@ -46,6 +46,10 @@ def render(s: MonitorSnapshot, width: int = 120) -> str:
                    f"{sv.pid or '-':>7} {_f(sv.uptime_s, '.0f'):>7s} {rin:9.1f} {rout:7.1f} "
                    f"{sum(sv.rejected.values()):9d}  {sv.detail}")
     out.append("")
+    out.append("frontseat events")
+    for e in s.events:
+        out.append(f"  {e.t_s:8.1f} {e.kind:18s} -> {e.mode.value:9s} {e.reason}")
+    out.append("")
     out.append("latest log records")
     for r in s.logs:
         fields = " ".join(f"{k}={v}" for k, v in list(r.fields.items())[:4])

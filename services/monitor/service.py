@@ -15,7 +15,15 @@ from pydantic import Field
 
 from runtime.service import Service
 from schemas.base import Model
-from schemas.topics import DETECTION, FRONTSEAT_STATUS, HEALTH, LOG, MISSION_STATUS, NAV
+from schemas.topics import (
+    DETECTION,
+    FRONTSEAT_EVENT,
+    FRONTSEAT_STATUS,
+    HEALTH,
+    LOG,
+    MISSION_STATUS,
+    NAV,
+)
 from services.monitor.render import render
 from services.monitor.state import MonitorState
 
@@ -35,7 +43,7 @@ class Monitor(Service):
     name = "monitor"
     Params = MonitorParams
     observer = True
-    reads = (FRONTSEAT_STATUS, NAV, MISSION_STATUS, DETECTION, HEALTH, LOG)
+    reads = (FRONTSEAT_STATUS, FRONTSEAT_EVENT, NAV, MISSION_STATUS, DETECTION, HEALTH, LOG)
 
     async def run(self) -> None:
         p = self.params
@@ -43,6 +51,7 @@ class Monitor(Service):
         st = self.state
         feeds = [
             (self.ctx.subscribe(FRONTSEAT_STATUS), lambda m: setattr(st, "status", m)),
+            (self.ctx.subscribe(FRONTSEAT_EVENT), st.on_event),
             (self.ctx.subscribe(NAV), lambda m: setattr(st, "nav", m)),
             (self.ctx.subscribe(MISSION_STATUS), lambda m: setattr(st, "mission", m)),
             (self.ctx.subscribe(DETECTION), lambda m: setattr(st, "detection", m)),

@@ -11,11 +11,12 @@ import math
 from datetime import UTC, datetime
 
 from schemas.detection import DetectionReport
-from schemas.frontseat import FrontseatStatus
+from schemas.frontseat import FrontseatEvent, FrontseatStatus
 from schemas.health import Health
 from schemas.log import LogRecord
 from schemas.mission import MissionStatus
 from schemas.monitor import (
+    EventView,
     GapView,
     LogView,
     MissionView,
@@ -28,7 +29,8 @@ from schemas.nav import NavState
 
 
 class MonitorState:
-    def __init__(self, vehicle: str, endpoint: str, log_lines: int = 12) -> None:
+    def __init__(self, vehicle: str, endpoint: str, log_lines: int = 12,
+                 event_lines: int = 6) -> None:
         self.vehicle = vehicle
         self.endpoint = endpoint
         self.status: FrontseatStatus | None = None
@@ -40,6 +42,12 @@ class MonitorState:
         self.alive: dict[str, bool] = {}
         self.logs: list[LogRecord] = []  # the newest `log_lines`, oldest first
         self._log_lines = log_lines
+        self.events: list[FrontseatEvent] = []  # the newest `event_lines`, oldest first
+        self._event_lines = event_lines
+
+    def on_event(self, event: FrontseatEvent) -> None:
+        bisect.insort(self.events, event, key=lambda e: e.t_s)
+        del self.events[:-self._event_lines]
 
     def on_log(self, record: LogRecord) -> None:
         # A late monitor gets each service's cached records in a burst, service by service:
@@ -96,6 +104,8 @@ class MonitorState:
             gaps=[GapView(id=g.id, area_m2=g.area_m2, cells=g.cells)
                   for g in (det.gaps if det else [])],
             services=services,
+            events=[EventView(t_s=e.t_s, kind=e.kind, mode=e.mode, reason=e.reason)
+                    for e in self.events],
             logs=[LogView(service=r.service, level=r.level, event=r.event, t_s=r.t_s,
                           wall=r.wall, fields=r.fields)
                   for r in self.logs],

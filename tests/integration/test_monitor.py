@@ -119,6 +119,11 @@ async def test_a_monitor_attached_mid_mission_shows_what_was_published(tmp_path:
         assert crew <= {s.name for s in snap.services if s.alive}
         assert all(s.state == "running" for s in snap.services if s.name in crew)
         assert snap.mission is not None and snap.mission.subareas_total >= 1
+        # The frontseat's events, though they happened before it attached, newest last.
+        kinds = [e.kind for e in snap.events]
+        assert kinds.index("handover") < kinds.index("control_granted")
+        assert [e.t_s for e in snap.events] == sorted(e.t_s for e in snap.events)
+        assert snap.events[-1].mode is Mode.BACKSEAT
         # against its published JSON Schema too: every required field is there
         schema_dir = tmp_path / "schemas"
         await asyncio.to_thread(subprocess.run, auv_command("schemas", "--out", str(schema_dir)),
