@@ -246,8 +246,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
-    if not Path(args.file).exists():
-        return _fail(f"{args.file}: no such recording")
+    from runtime.recording import read
+
+    listen = args.listen or [DEFAULT_ENDPOINT]
+    if not args.connect and (problem := _open_router_problem(listen)):
+        return _fail(problem)
+    try:  # a file that is no recording is told before any router opens
+        next(iter(read(args.file)), None)
+    except FileError as exc:
+        return _fail(str(exc))
     logging_setup.configure(service="replay", vehicle=args.vehicle, level=args.log_level)
 
     async def go() -> int:
@@ -255,9 +262,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
             extra = client_security("service", args.connect[0], args.credentials)
             config = BusConfig(connect=tuple(args.connect), extra=extra)
         else:  # alone: its own router, as a recorded vehicle would have
-            listen = args.listen or [DEFAULT_ENDPOINT]
-            if problem := _open_router_problem(listen):
-                return _fail(problem)
             config = BusConfig(mode="router", listen=tuple(listen))
         try:
             bus = await Bus.open(config, args.vehicle)

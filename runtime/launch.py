@@ -98,10 +98,12 @@ class Supervisor:
         out: IO[str] | None = None,
         on_child_line: Callable[[str, dict[str, Any]], None] | None = None,
         tls: TlsFiles | None = None,
+        claim: security.Claim | None = None,
     ) -> None:
         self.launch = launch
         self.listen = listen or (launch.router.listen if launch.router else [])
         self.tls = tls
+        self._claim = claim  # the router's endpoint, taken by `auv run` before it clears files
         self.credentials: Path | None = None  # the router's, while it runs
         self.out = out or sys.stderr
         self.on_child_line = on_child_line
@@ -124,10 +126,11 @@ class Supervisor:
         if self.launch.router is not None:
             try:
                 security.check_listen(self.listen, self.tls)
+                if self._claim is None:
+                    self._claim = security.Claim(self.connect[0])
                 self.credentials = security.create(
-                    self.launch.vehicle, self.listen,
-                    tls_root_ca=self.tls.ca if self.tls else None,
-                    local=self.connect[0])
+                    self._claim, self.launch.vehicle, self.listen,
+                    tls_root_ca=self.tls.ca if self.tls else None)
                 conf = security.router_config(self.credentials, self.tls)
                 router = await Bus.open(
                     BusConfig(mode="router", listen=tuple(self.listen), extra=conf),
@@ -161,8 +164,9 @@ class Supervisor:
 
     def _forget_credentials(self) -> None:
         """The passwords die with the router: no stale secrets are left behind."""
-        if self.credentials is not None:
-            security.forget(self.credentials)
+        if self._claim is not None:
+            self._claim.release()
+            self._claim = None
 
     async def _watch_presence(self, bus: Bus) -> None:
         async for change in bus.watch_presence():

@@ -9,14 +9,13 @@ the same bytes in the same order.
 from __future__ import annotations
 
 import json
-import struct
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from mcap.exceptions import EndOfFile, McapError
+from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.writer import CompressionType, Writer
@@ -90,7 +89,7 @@ class McapRecorder:
 
 def read(path: str | Path) -> Iterator[Recorded]:
     """Every message of a recording, in the order it was heard. A recording that was never
-    finished (its recorder killed) is read as a stream, up to where it stops."""
+    finished (its recorder killed) is read as a stream, up to its last whole chunk."""
     path = Path(path)
     try:
         f = path.open("rb")
@@ -103,7 +102,7 @@ def read(path: str | Path) -> Iterator[Recorded]:
                 given += 1
                 yield rec
             return
-        except (McapError, struct.error, ValueError) as exc:
+        except Exception as exc:  # whatever the library meets, the file is bad
             if given:
                 raise FileError(f"{path}: damaged after {given} messages: {exc}") from None
         f.seek(0)  # no summary at the end: read it from the start
@@ -112,8 +111,9 @@ def read(path: str | Path) -> Iterator[Recorded]:
                 given += 1
                 yield rec
         except EndOfFile:
-            return  # cut short: everything before the cut
-        except (McapError, struct.error, ValueError) as exc:
+            if not given:
+                raise FileError(f"{path}: empty, or cut before its first whole chunk") from None
+        except Exception as exc:
             if not given:
                 raise FileError(f"{path}: not an MCAP recording ({exc})") from None
             raise FileError(f"{path}: damaged after {given} messages: {exc}") from None

@@ -23,9 +23,9 @@ import structlog
 from runtime import security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.files import write_atomically
-from runtime.launch import Supervisor, attach_hint
+from runtime.launch import Supervisor, attach_hint, local_connect
 from runtime.recorder import PRESENCE, MissionRecorder
-from runtime.runner import EXIT_NO_BUS
+from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_yaml
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
@@ -147,6 +147,13 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     launch = load_yaml(LaunchFile, find(launch_file))
     run_dir = (report_file.parent if report_file else Path("out")).resolve()
     run_dir.mkdir(parents=True, exist_ok=True)
+    # Take the endpoint first: a second `auv run` on it must not touch the files of the one
+    # that is flying.
+    try:
+        claim = security.Claim(local_connect(listen)[0])
+    except security.SecurityError as exc:
+        out.write(f"auv run: {exc}\n")
+        return EXIT_CONFIG
     checkpoint = run_dir / f"{scenario.name}.checkpoint.json"
     checkpoint.unlink(missing_ok=True)  # a new mission: never resume an old one
     timeline_file = run_dir / f"{scenario.name}.timeline.json"
@@ -168,7 +175,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     started = time.monotonic()
     with log_file.open("w") as logs:
         sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
-                         tls=tls)
+                         tls=tls, claim=claim)
         attach = sup.connect[0]
         out.write(f"auv run: {scenario.name} at speed {speed:g}; router {', '.join(listen)}; "
                   f"logs {log_file}\n  {attach_hint(listen)}\n")

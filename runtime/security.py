@@ -11,10 +11,10 @@ operator elsewhere. Listening beyond loopback needs TLS.
 
 from __future__ import annotations
 
+import fcntl
 import ipaddress
 import os
 import secrets
-import socket
 from pathlib import Path
 from typing import Any
 
@@ -103,23 +103,45 @@ def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
                                 f"tls/{ep.partition('/')[2]} with --tls-cert and --tls-key")
 
 
-def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None,
-           local: str | None = None) -> Path:
-    """New random credentials for a router on `endpoints`; the file's path, named after
-    `local` (where this machine's processes join; default the first endpoint)."""
+class Claim:
+    """This process's hold on the credentials of an endpoint, for as long as its router
+    lives: an exclusive lock beside the files, which the system drops if the process dies, so
+    a second launcher never overwrites (or deletes) the files of a router that is running."""
+
+    def __init__(self, endpoint: str) -> None:
+        self.path = credentials_file(endpoint)
+        self.path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        os.chmod(self.path.parent, 0o700)
+        self._fd: int | None = os.open(self.path.with_suffix(".lock"),
+                                       os.O_RDWR | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(self._fd)
+            self._fd = None
+            raise SecurityError(f"{endpoint}: a router already listens there (its "
+                                f"credentials: {self.path})") from None
+
+    def release(self) -> None:
+        """Remove the credentials, then let go: the passwords die with the router."""
+        if self._fd is None:
+            return
+        for file in (self.path, monitor_file(self.path), self.path.with_suffix(".users")):
+            file.unlink(missing_ok=True)
+        os.close(self._fd)
+        self._fd = None
+
+
+def create(claim: Claim, vehicle: str, endpoints: list[str],
+           tls_root_ca: str | None = None) -> Path:
+    """New random credentials for a router on `endpoints`, in the files `claim` holds."""
     creds = Credentials(
         vehicle=vehicle, endpoints=endpoints,
         service=Identity(user=SERVICE_USER, password=secrets.token_urlsafe(24)),
         monitor=Identity(user=MONITOR_USER, password=secrets.token_urlsafe(24)),
         tls_root_ca=tls_root_ca)
     assert creds.service is not None
-    path = credentials_file(local or endpoints[0])
-    if path.exists() and _listening(local or endpoints[0]):
-        # Another router's: overwriting would lock its own services out.
-        raise SecurityError(f"{local or endpoints[0]}: a router already listens there "
-                            f"(its credentials: {path})")
-    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-    os.chmod(path.parent, 0o700)
+    path = claim.path
     files = {
         path: creds.model_dump_json(indent=1) + "\n",
         monitor_file(path): creds.model_copy(update={"service": None}).model_dump_json(
@@ -133,30 +155,11 @@ def create(vehicle: str, endpoints: list[str], tls_root_ca: str | None = None,
             write_atomically(file, text)
             os.chmod(file, 0o600)
     except OSError:
-        forget(path)  # no half-written secrets left behind
+        claim.release()  # no half-written secrets left behind
         raise
     finally:
         os.umask(old)
     return path
-
-
-def _listening(endpoint: str) -> bool:
-    """Whether something accepts TCP connections at a tcp/ or tls/ endpoint."""
-    proto, host, port = _host_port(endpoint)
-    if proto not in ("tcp", "tls") or not port.isdigit():
-        return False
-    host = "127.0.0.1" if host in ("0.0.0.0", "") else "::1" if host == "::" else host
-    try:
-        with socket.create_connection((host, int(port)), timeout=0.5):
-            return True
-    except OSError:
-        return False
-
-
-def forget(path: Path) -> None:
-    """Remove what `create` wrote: the passwords die with the router."""
-    for file in (path, monitor_file(path), path.with_suffix(".users")):
-        file.unlink(missing_ok=True)
 
 
 def load(path: str | Path) -> Credentials:

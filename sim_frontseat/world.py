@@ -189,7 +189,7 @@ def _ray_box(o: np.ndarray, d: np.ndarray, b: Box) -> np.ndarray:
     d_local = np.column_stack([d[:, 0] * c + d[:, 1] * s, -d[:, 0] * s + d[:, 1] * c, d[:, 2]])
     lo = np.array([-b.half_length_m, -b.half_width_m, b.top_depth_m])
     hi = np.array([b.half_length_m, b.half_width_m, b.bottom_depth_m])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # near-parallel rays
         t1 = (lo - o_local) / d_local
         t2 = (hi - o_local) / d_local
     # A ray parallel to a slab is inside it for all t, or never.

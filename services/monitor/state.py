@@ -47,13 +47,13 @@ class MonitorState:
 
     def on_event(self, event: FrontseatEvent) -> None:
         bisect.insort(self.events, event, key=lambda e: e.t_s)
-        del self.events[:-self._event_lines]
+        del self.events[:max(0, len(self.events) - self._event_lines)]
 
     def on_log(self, record: LogRecord) -> None:
         # A late monitor gets each service's cached records in a burst, service by service:
         # keep the newest by time, not the last to arrive.
         bisect.insort(self.logs, record, key=lambda r: r.wall)
-        del self.logs[:-self._log_lines]
+        del self.logs[:max(0, len(self.logs) - self._log_lines)]
 
     def on_health(self, h: Health) -> None:
         before = self.health.get(h.service)

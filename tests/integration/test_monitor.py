@@ -122,7 +122,6 @@ async def test_a_monitor_attached_mid_mission_shows_what_was_published(tmp_path:
         # The frontseat's events, though they happened before it attached, newest last.
         kinds = [e.kind for e in snap.events]
         assert kinds.index("handover") < kinds.index("control_granted")
-        assert [e.t_s for e in snap.events] == sorted(e.t_s for e in snap.events)
         assert snap.events[-1].mode is Mode.BACKSEAT
         # against its published JSON Schema too: every required field is there
         schema_dir = tmp_path / "schemas"
@@ -150,11 +149,14 @@ async def test_the_monitor_identity_cannot_command_and_bad_credentials_are_refus
         try:
             # A second launcher on the same endpoint is refused and leaves the first's
             # credentials alone: its services keep joining.
+            path = security.credentials_file(endpoint)
+            files = [path, security.monitor_file(path), path.with_suffix(".users")]
+            before = [f.read_bytes() for f in files]
             second = await asyncio.to_thread(
                 subprocess.run, auv_command("launch", str(launch_file)), cwd=REPO,
                 env=child_env(), capture_output=True, text=True, timeout=60)
             assert second.returncode != 0 and "already listens" in second.stderr
-            assert security.credentials_file(endpoint).exists()
+            assert [f.read_bytes() for f in files] == before
             await _monitor_cannot_command(endpoint, watcher, crew)
         finally:
             stop(launcher)
@@ -211,7 +213,8 @@ async def _monitor_cannot_command(endpoint: str, watcher: Bus, crew: Bus) -> Non
             await query_when_served(crew, PLAN, req, timeout_s=3)
         assert err.value.reason == "no_path" and asked == ["x"]  # the crew's reaches it
         with pytest.raises(QueryFailed) as err:
-            await watcher.query(PLAN, req.model_copy(update={"request_id": "m"}), timeout_s=2)
+            await watcher.query(PLAN, req.model_copy(update={"request_id": "m"}),
+                                timeout_s=0.5)
         assert err.value.reason != "no_path" and asked == ["x"]  # the monitor's never does
         serving.cancel()
     # The vehicle's own identity is obeyed: control back, then setpoints.

@@ -4,7 +4,6 @@ tests/integration/test_monitor.py)."""
 from __future__ import annotations
 
 import json
-import socket
 from pathlib import Path
 
 import pytest
@@ -24,7 +23,8 @@ def files_of(path: Path) -> list[Path]:
 
 
 def test_credentials_are_private_and_the_monitor_file_holds_only_the_monitor(home: Path):
-    path = security.create("auv1", ["tcp/127.0.0.1:1"])
+    claim = security.Claim("tcp/127.0.0.1:1")
+    path = security.create(claim, "auv1", ["tcp/127.0.0.1:1"])
     assert path.parent == home / "credentials"
     assert oct(path.parent.stat().st_mode & 0o777) == "0o700"
     for f in files_of(path):
@@ -37,24 +37,28 @@ def test_credentials_are_private_and_the_monitor_file_holds_only_the_monitor(hom
         security.identity(watcher, "service", "f")
     users = path.with_suffix(".users").read_text()
     assert f"{full.service.user}:{full.service.password}" in users
-    security.forget(path)
+    claim.release()
     assert not any(f.exists() for f in files_of(path))
+    assert [f.name for f in path.parent.iterdir() if f.name.endswith(".tmp")] == []
 
 
 def test_a_live_routers_credentials_are_never_overwritten(home: Path):
-    with socket.socket() as listener:
-        listener.bind(("127.0.0.1", 0))
-        listener.listen()
-        endpoint = f"tcp/127.0.0.1:{listener.getsockname()[1]}"
-        first = security.create("auv1", [endpoint])
-        before = first.read_text()
+    endpoint = "tcp/127.0.0.1:7447"
+    first = security.Claim(endpoint)
+    path = security.create(first, "auv1", [endpoint])
+    before = [f.read_bytes() for f in files_of(path)]
+    # However it is spelt, the same endpoint is the same files, and they are taken.
+    for same in (endpoint, "tcp/localhost:7447", "tcp/0.0.0.0:7447", "tls/127.0.0.1:7447"):
         with pytest.raises(security.SecurityError, match="already listens"):
-            security.create("auv1", [endpoint])
-        assert first.read_text() == before
-    # Nobody listens any more: the files are stale and a new router may take the endpoint.
-    again = security.create("auv1", [endpoint])
-    assert again == first and again.read_text() != before
+            security.Claim(same)
+    assert [f.read_bytes() for f in files_of(path)] == before
+    first.release()
+    # Let go (or its process died): a new router may take the endpoint, with new passwords.
+    second = security.Claim(endpoint)
+    again = security.create(second, "auv1", [endpoint])
+    assert again == path and again.read_bytes() != before[0]
     assert json.loads(again.read_text())["endpoints"] == [endpoint]
+    second.release()
 
 
 def test_listening_beyond_loopback_needs_tls(tmp_path: Path):
