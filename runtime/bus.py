@@ -10,7 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import time
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any, Generic, Literal, TypeVar
 
@@ -27,6 +27,7 @@ from schemas.query import QueryError
 from schemas.topics import PRESENCE, Policy, QueryTopic, Topic
 
 M = TypeVar("M", bound=Message)
+T = TypeVar("T")
 Req = TypeVar("Req", bound=Message)
 Rep = TypeVar("Rep", bound=Message)
 
@@ -124,7 +125,23 @@ class Publisher(Generic[M]):
         self.counters.messages += 1
 
 
-class Subscription(Generic[M]):
+class _Stream(Generic[T]):
+    """What every subscription shares: a channel drained by `async for`, and closing it."""
+
+    _channel: Channel[Any, T]
+
+    async def _items(self) -> AsyncIterator[T]:
+        try:
+            while True:
+                yield await self._channel.get()
+        except ChannelClosed:
+            return
+
+    def close(self) -> None:
+        self._channel.close()
+
+
+class Subscription(_Stream[tuple[str, M]], Generic[M]):
     """An `async for` stream of validated messages on a topic (or all its instances)."""
 
     def __init__(self, bus: Bus, topic: Topic[M], key: str, *, policy: Policy | None = None,
@@ -180,20 +197,13 @@ class Subscription(Generic[M]):
         except ChannelClosed:
             return
 
-    async def keyed(self) -> AsyncIterator[tuple[str, M]]:
+    def keyed(self) -> AsyncIterator[tuple[str, M]]:
         """Like iterating, but with the concrete key of each message (for wildcards)."""
-        try:
-            while True:
-                yield await self._channel.get()
-        except ChannelClosed:
-            return
+        return self._items()
 
     async def next(self, timeout_s: float | None = None) -> M:
         """The next message; asyncio.TimeoutError after timeout_s wall seconds."""
         return (await asyncio.wait_for(self._channel.get(), timeout_s))[1]
-
-    def close(self) -> None:
-        self._channel.close()
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,7 +213,7 @@ class RawSample:
     encoding: str
 
 
-class RawSubscription:
+class RawSubscription(_Stream[RawSample]):
     """Every sample under a key expression as it came, undecoded: for recorders and tools
     that must keep what was said, good or bad. Lossless."""
 
@@ -224,15 +234,8 @@ class RawSubscription:
             key_expr, zenoh.handlers.Callback(self._channel.push, indirect=True))
         bus._closeables.append(self)
 
-    async def __aiter__(self) -> AsyncIterator[RawSample]:
-        try:
-            while True:
-                yield await self._channel.get()
-        except ChannelClosed:
-            return
-
-    def close(self) -> None:
-        self._channel.close()
+    def __aiter__(self) -> AsyncIterator[RawSample]:
+        return self._items()
 
 
 class Request(Generic[Req, Rep]):
@@ -362,7 +365,7 @@ class PresenceChange:
     alive: bool
 
 
-class PresenceWatch:
+class PresenceWatch(_Stream[PresenceChange]):
     """`async for` over services appearing and disappearing (liveliness tokens)."""
 
     def __init__(self, bus: Bus, vehicle: str) -> None:
@@ -385,15 +388,8 @@ class PresenceWatch:
         )
         bus._closeables.append(self)
 
-    async def __aiter__(self) -> AsyncIterator[PresenceChange]:
-        try:
-            while True:
-                yield await self._channel.get()
-        except ChannelClosed:
-            return
-
-    def close(self) -> None:
-        self._channel.close()
+    def __aiter__(self) -> AsyncIterator[PresenceChange]:
+        return self._items()
 
 
 class Bus:
@@ -551,6 +547,26 @@ class Bus:
 
     def watch_presence(self) -> PresenceWatch:
         return PresenceWatch(self, self.vehicle)
+
+    async def wait_for_presence(self, names: Iterable[str], timeout_s: float) -> list[str]:
+        """Wait, at most `timeout_s` wall seconds, until the named services hold their
+        liveliness tokens; the names still missing, sorted (empty: all are up)."""
+        missing = set(names)
+        if not missing:
+            return []
+        presence = self.watch_presence()
+        try:
+            async with asyncio.timeout(timeout_s):
+                async for change in presence:
+                    if change.alive:
+                        missing.discard(change.service)
+                    if not missing:
+                        break
+        except TimeoutError:
+            pass
+        finally:
+            presence.close()
+        return sorted(missing)
 
     # -- health and shutdown ---------------------------------------------------------------
 

@@ -12,7 +12,7 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 from pydantic import ValidationError
@@ -23,6 +23,9 @@ from runtime.runner import EXIT_CONFIG
 from schemas.files import FileError, describe, load_yaml
 from schemas.launch import DEFAULT_ENDPOINT, LaunchFile
 from schemas.security import TlsFiles
+
+if TYPE_CHECKING:
+    from runtime.bus import BusConfig
 
 
 def _fail(message: str, status: int = EXIT_CONFIG) -> int:
@@ -87,6 +90,16 @@ def client_security(role: str, endpoint: str, credentials: str | None = None,
         role = "monitor" if creds.service is None else "service"
     return security.client_config(security.identity(creds, role, path),
                                   tls_ca or creds.tls_root_ca)
+
+
+def _client(args: argparse.Namespace, role: str) -> BusConfig:
+    """A client joining `--connect` (default the local vehicle) as `role`, with the
+    credentials of `--credentials` or found for that endpoint; FileError when they are bad."""
+    from runtime.bus import BusConfig
+
+    endpoint = args.connect or DEFAULT_ENDPOINT
+    return BusConfig(connect=(endpoint,), connect_timeout_s=args.connect_timeout,
+                     extra=client_security(role, endpoint, args.credentials, args.tls_ca))
 
 
 def cmd_service(args: argparse.Namespace) -> int:
@@ -203,46 +216,39 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_monitor(args: argparse.Namespace) -> int:
     from runtime import plugins
-    from runtime.bus import BusConfig
     from runtime.runner import ServiceConfig, serve
 
     if args.refresh <= 0:
         return _fail(f"--refresh must be positive, got {args.refresh:g}")
     cls = plugins.load("monitor")
-    endpoint = args.connect or DEFAULT_ENDPOINT
     try:
-        extra = client_security("monitor", endpoint, args.credentials, args.tls_ca)
+        bus = _client(args, "monitor")
     except FileError as exc:
         return _fail(str(exc))
-    params = cls.Params.model_validate({"endpoint": endpoint, "once": args.once,
+    params = cls.Params.model_validate({"endpoint": bus.connect[0], "once": args.once,
                                         "json_out": args.json, "refresh_s": args.refresh})
-    config = ServiceConfig(name="monitor", vehicle=args.vehicle,
-                           bus=BusConfig(mode="client", connect=(endpoint,), extra=extra,
-                                         connect_timeout_s=args.connect_timeout),
-                           clock="wall", log_level="error")
+    config = ServiceConfig(name="monitor", vehicle=args.vehicle, bus=bus, clock="wall",
+                           log_level="error")
     return asyncio.run(serve(cls, params, config))
 
 
 def cmd_record(args: argparse.Namespace) -> int:
     from runtime import plugins
-    from runtime.bus import BusConfig
     from runtime.runner import ServiceConfig, serve
 
     cls = plugins.load("recorder")
-    endpoint = args.connect or DEFAULT_ENDPOINT
     try:
-        extra = client_security("observer", endpoint, args.credentials, args.tls_ca)
+        bus = _client(args, "observer")
     except FileError as exc:
         return _fail(str(exc))
-    config = ServiceConfig(name=args.instance, vehicle=args.vehicle, clock="wall",
-                           bus=BusConfig(connect=(endpoint,), extra=extra),
+    config = ServiceConfig(name=args.instance, vehicle=args.vehicle, clock="wall", bus=bus,
                            log_level=args.log_level)
     return asyncio.run(serve(cls, cls.Params(out=args.out), config))
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from runtime.bus import Bus, BusConfig, BusError
-    from runtime.replay import replay, wait_for_services
+    from runtime.replay import replay
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
@@ -268,7 +274,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         except BusError as exc:
             return _fail(str(exc), 3)
         try:
-            missing = await wait_for_services(bus, args.wait_for or [], args.wait_timeout)
+            missing = await bus.wait_for_presence(args.wait_for or [], args.wait_timeout)
             if missing:
                 print(f"auv replay: not up after {args.wait_timeout:g} s: {', '.join(missing)}",
                       file=sys.stderr)
@@ -287,17 +293,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def cmd_topics(args: argparse.Namespace) -> int:
     from runtime import topics_tool
-    from runtime.bus import Bus, BusConfig, BusError
+    from runtime.bus import Bus, BusError
 
-    endpoint = args.connect or DEFAULT_ENDPOINT
     logging_setup.configure(service="topics", vehicle=args.vehicle, level="error")
 
     async def go() -> int:
-        extra = client_security("monitor", endpoint, args.credentials, args.tls_ca)
+        config = _client(args, "monitor")
         try:
-            bus = await Bus.open(BusConfig(connect=(endpoint,), extra=extra,
-                                           connect_timeout_s=args.connect_timeout),
-                                 args.vehicle)
+            bus = await Bus.open(config, args.vehicle)
         except BusError as exc:
             return _fail(str(exc), 3)
         try:
@@ -416,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="its instance name (default recorder)")
     rc.add_argument("--credentials", metavar="FILE")
     rc.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
+    rc.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
     rc.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))
     rc.set_defaults(func=cmd_record)
 

@@ -14,29 +14,6 @@ from runtime.bus import Bus
 from runtime.recording import read, topic_of
 
 
-async def wait_for_services(bus: Bus, names: list[str], timeout_s: float) -> list[str]:
-    """Wait until the named services hold their liveliness tokens; those still missing."""
-    missing = set(names)
-    if not missing:
-        return []
-    presence = bus.watch_presence()
-
-    async def watch() -> None:
-        async for change in presence:
-            if change.alive:
-                missing.discard(change.service)
-            if not missing:
-                return
-
-    try:
-        await asyncio.wait_for(watch(), timeout_s)
-    except TimeoutError:
-        pass
-    finally:
-        presence.close()
-    return sorted(missing)
-
-
 async def replay(bus: Bus, path: str | Path, *, speed: float = 1.0) -> int:
     """Publish a recording; the number of messages sent."""
     log = structlog.get_logger("replay")

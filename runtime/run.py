@@ -26,7 +26,7 @@ from runtime.files import write_atomically
 from runtime.launch import Supervisor, attach_hint, local_connect
 from runtime.recorder import PRESENCE, MissionRecorder
 from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
-from schemas.files import load_yaml
+from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.mission import MissionSpec
 from schemas.report import MissionReport
@@ -232,8 +232,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
         progress.done()
     # The frontseat's own files are the vehicle's record; what was heard on the bus serves
     # when they are missing (a run stopped early).
-    timeline = (Timeline.model_validate_json(timeline_file.read_text()).root
-                if timeline_file.exists() else None)
+    timeline = load_json(Timeline, timeline_file).root if timeline_file.exists() else None
     trajectory = (json.loads(trajectory_file.read_text()) if trajectory_file.exists()
                   else None)
     report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,

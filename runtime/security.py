@@ -18,10 +18,8 @@ import secrets
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
 from runtime.files import write_atomically
-from schemas.files import FileError, describe
+from schemas.files import FileError, load_json
 from schemas.security import Credentials, Identity, TlsFiles
 
 SERVICE_USER = "vehicle"
@@ -74,6 +72,12 @@ def monitor_file(credentials: Path) -> Path:
     return credentials.with_name(credentials.stem + ".monitor.json")
 
 
+def secret_files(credentials: Path) -> tuple[Path, Path, Path]:
+    """Every file holding a password of one router: the full credentials, the monitor's
+    copy, and the router's user dictionary."""
+    return credentials, monitor_file(credentials), credentials.with_suffix(".users")
+
+
 def identity(creds: Credentials, role: str, path: str | Path) -> Identity:
     """The identity `role` (service or monitor) joins with, from a credentials file."""
     if role == "monitor":
@@ -122,12 +126,16 @@ class Claim:
             raise SecurityError(f"{endpoint}: a router already listens there (its "
                                 f"credentials: {self.path})") from None
 
+    def forget(self) -> None:
+        """Remove the credentials, keeping the claim."""
+        for file in secret_files(self.path):
+            file.unlink(missing_ok=True)
+
     def release(self) -> None:
         """Remove the credentials, then let go: the passwords die with the router."""
         if self._fd is None:
             return
-        for file in (self.path, monitor_file(self.path), self.path.with_suffix(".users")):
-            file.unlink(missing_ok=True)
+        self.forget()
         os.close(self._fd)
         self._fd = None
 
@@ -141,35 +149,28 @@ def create(claim: Claim, vehicle: str, endpoints: list[str],
         monitor=Identity(user=MONITOR_USER, password=secrets.token_urlsafe(24)),
         tls_root_ca=tls_root_ca)
     assert creds.service is not None
-    path = claim.path
-    files = {
-        path: creds.model_dump_json(indent=1) + "\n",
-        monitor_file(path): creds.model_copy(update={"service": None}).model_dump_json(
+    texts = (
+        creds.model_dump_json(indent=1) + "\n",
+        creds.model_copy(update={"service": None}).model_dump_json(
             indent=1, exclude_none=True) + "\n",
-        path.with_suffix(".users"): f"{creds.service.user}:{creds.service.password}\n"
-                                    f"{creds.monitor.user}:{creds.monitor.password}\n",
-    }
+        f"{creds.service.user}:{creds.service.password}\n"
+        f"{creds.monitor.user}:{creds.monitor.password}\n",
+    )
     old = os.umask(0o077)
     try:
-        for file, text in files.items():
+        for file, text in zip(secret_files(claim.path), texts, strict=True):
             write_atomically(file, text)
             os.chmod(file, 0o600)
     except OSError:
-        claim.release()  # no half-written secrets left behind
+        claim.forget()  # no half-written secrets left behind
         raise
     finally:
         os.umask(old)
-    return path
+    return claim.path
 
 
 def load(path: str | Path) -> Credentials:
-    path = Path(path)
-    try:
-        return Credentials.model_validate_json(path.read_bytes())
-    except OSError as exc:
-        raise FileError(f"{path}: cannot read credentials: {exc.strerror}") from None
-    except ValidationError as exc:
-        raise FileError(f"{path}: {describe(exc)}") from None
+    return load_json(Credentials, path)
 
 
 def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[str, Any]:
@@ -180,7 +181,7 @@ def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[s
     conf: dict[str, Any] = {
         "transport": {"auth": {"usrpwd": {
             "user": "router", "password": secrets.token_urlsafe(24),
-            "dictionary_file": str(credentials_path.with_suffix(".users"))}}},
+            "dictionary_file": str(secret_files(credentials_path)[2])}}},
         "access_control": {
             "enabled": True,
             "default_permission": "deny",

@@ -63,3 +63,16 @@ def load_yaml(model: type[M], path: str | Path) -> M:
         return model.model_validate(data)
     except ValidationError as exc:
         raise FileError(f"{path}: {describe(exc)}") from None
+
+
+def load_json(model: type[M], path: str | Path) -> M:
+    """Parse a JSON file (one this project wrote) into `model`, or raise FileError."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FileError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        return model.model_validate_json(data)
+    except ValidationError as exc:
+        raise FileError(f"{path}: {describe(exc)}") from None

@@ -115,33 +115,22 @@ class SimFrontseat(Service):
         if not p.wait_for:
             return
         ticks = self.ctx.publisher(CLOCK)
-        missing = set(p.wait_for)
-
-        async def watch() -> None:
-            presence = self.ctx.bus.watch_presence()
-            try:
-                async for change in presence:
-                    if change.alive:
-                        missing.discard(change.service)
-                    if not missing:
-                        return
-            finally:
-                presence.close()
 
         async def pause_ticks() -> None:
             while True:
                 ticks.put(self.clock.tick(0.0, paused=True))
                 await asyncio.sleep(TICK_PERIOD_WALL_S)
 
-        self.log.info("waiting_for_services", services=sorted(missing))
+        self.log.info("waiting_for_services", services=sorted(p.wait_for))
         async with asyncio.TaskGroup() as tg:
             ticking = tg.create_task(pause_ticks())
             try:
-                await asyncio.wait_for(watch(), p.wait_timeout_s)
-                await asyncio.sleep(p.settle_s)
-            except TimeoutError:
-                self.log.warning("services_missing", services=sorted(missing),
-                                 waited_s=p.wait_timeout_s)
+                missing = await self.ctx.bus.wait_for_presence(p.wait_for, p.wait_timeout_s)
+                if missing:
+                    self.log.warning("services_missing", services=missing,
+                                     waited_s=p.wait_timeout_s)
+                else:
+                    await asyncio.sleep(p.settle_s)
             finally:
                 ticking.cancel()
 

@@ -135,16 +135,9 @@ def start_service(procs: Processes, endpoint: str, spec: str, *extra: str,
 
 async def wait_present(bus: Bus, *names: str, timeout_s: float = 20.0) -> None:
     """Wait until every named service holds its liveliness token."""
-    want = set(names)
-
-    async def watch() -> None:
-        async for change in bus.watch_presence():
-            if change.alive:
-                want.discard(change.service)
-            if not want:
-                return
-
-    await asyncio.wait_for(watch(), timeout_s)
+    missing = await bus.wait_for_presence(names, timeout_s)
+    if missing:
+        raise TimeoutError(f"not present after {timeout_s:g} s: {', '.join(missing)}")
 
 
 async def query_when_served(bus: Bus, topic, request, *, timeout_s: float,

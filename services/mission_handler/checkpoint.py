@@ -5,10 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import ValidationError
-
 from runtime.files import write_atomically
-from schemas.files import FileError, describe
+from schemas.files import load_json
 from schemas.mission import MissionCheckpoint
 
 
@@ -17,10 +15,4 @@ def save_checkpoint(path: str | Path, state: MissionCheckpoint) -> None:
 
 
 def load_checkpoint(path: str | Path) -> MissionCheckpoint:
-    path = Path(path)
-    try:
-        return MissionCheckpoint.model_validate_json(path.read_bytes())
-    except OSError as exc:
-        raise FileError(f"{path}: cannot read: {exc.strerror}") from None
-    except ValidationError as exc:
-        raise FileError(f"{path}: {describe(exc)}") from None
+    return load_json(MissionCheckpoint, path)

@@ -28,6 +28,12 @@ from schemas.monitor import (
 from schemas.nav import NavState
 
 
+def _keep_newest(items: list, item, n: int, key) -> None:
+    """Insert `item` in order of `key`, then keep only the newest `n`."""
+    bisect.insort(items, item, key=key)
+    del items[:max(0, len(items) - n)]
+
+
 class MonitorState:
     def __init__(self, vehicle: str, endpoint: str, log_lines: int = 12,
                  event_lines: int = 6) -> None:
@@ -46,14 +52,12 @@ class MonitorState:
         self._event_lines = event_lines
 
     def on_event(self, event: FrontseatEvent) -> None:
-        bisect.insort(self.events, event, key=lambda e: e.t_s)
-        del self.events[:max(0, len(self.events) - self._event_lines)]
+        _keep_newest(self.events, event, self._event_lines, key=lambda e: e.t_s)
 
     def on_log(self, record: LogRecord) -> None:
         # A late monitor gets each service's cached records in a burst, service by service:
         # keep the newest by time, not the last to arrive.
-        bisect.insort(self.logs, record, key=lambda r: r.wall)
-        del self.logs[:max(0, len(self.logs) - self._log_lines)]
+        _keep_newest(self.logs, record, self._log_lines, key=lambda r: r.wall)
 
     def on_health(self, h: Health) -> None:
         before = self.health.get(h.service)

@@ -150,7 +150,7 @@ async def test_the_monitor_identity_cannot_command_and_bad_credentials_are_refus
             # A second launcher on the same endpoint is refused and leaves the first's
             # credentials alone: its services keep joining.
             path = security.credentials_file(endpoint)
-            files = [path, security.monitor_file(path), path.with_suffix(".users")]
+            files = security.secret_files(path)
             before = [f.read_bytes() for f in files]
             second = await asyncio.to_thread(
                 subprocess.run, auv_command("launch", str(launch_file)), cwd=REPO,

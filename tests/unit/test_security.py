@@ -18,16 +18,12 @@ def home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return tmp_path / "auv"
 
 
-def files_of(path: Path) -> list[Path]:
-    return [path, security.monitor_file(path), path.with_suffix(".users")]
-
-
 def test_credentials_are_private_and_the_monitor_file_holds_only_the_monitor(home: Path):
     claim = security.Claim("tcp/127.0.0.1:1")
     path = security.create(claim, "auv1", ["tcp/127.0.0.1:1"])
     assert path.parent == home / "credentials"
     assert oct(path.parent.stat().st_mode & 0o777) == "0o700"
-    for f in files_of(path):
+    for f in security.secret_files(path):
         assert oct(f.stat().st_mode & 0o777) == "0o600", f
     full = security.load(path)
     watcher = security.load(security.monitor_file(path))
@@ -38,7 +34,7 @@ def test_credentials_are_private_and_the_monitor_file_holds_only_the_monitor(hom
     users = path.with_suffix(".users").read_text()
     assert f"{full.service.user}:{full.service.password}" in users
     claim.release()
-    assert not any(f.exists() for f in files_of(path))
+    assert not any(f.exists() for f in security.secret_files(path))
     assert [f.name for f in path.parent.iterdir() if f.name.endswith(".tmp")] == []
 
 
@@ -46,12 +42,12 @@ def test_a_live_routers_credentials_are_never_overwritten(home: Path):
     endpoint = "tcp/127.0.0.1:7447"
     first = security.Claim(endpoint)
     path = security.create(first, "auv1", [endpoint])
-    before = [f.read_bytes() for f in files_of(path)]
+    before = [f.read_bytes() for f in security.secret_files(path)]
     # However it is spelt, the same endpoint is the same files, and they are taken.
     for same in (endpoint, "tcp/localhost:7447", "tcp/0.0.0.0:7447", "tls/127.0.0.1:7447"):
         with pytest.raises(security.SecurityError, match="already listens"):
             security.Claim(same)
-    assert [f.read_bytes() for f in files_of(path)] == before
+    assert [f.read_bytes() for f in security.secret_files(path)] == before
     first.release()
     # Let go (or its process died): a new router may take the endpoint, with new passwords.
     second = security.Claim(endpoint)
