@@ -8,6 +8,7 @@ the same bytes in the same order.
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from collections.abc import Iterator
@@ -27,6 +28,7 @@ from schemas.topics import TOPICS, Topic
 PROFILE = "auv-backseat"
 
 
+@functools.lru_cache(maxsize=4096)  # a vehicle has tens of keys; this runs per sample
 def topic_of(key: str, vehicle: str) -> Topic | None:
     """The topic whose key expression this concrete key belongs to."""
     parts = key.split("/")
