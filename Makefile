@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test bench lint clean
+.PHONY: install demo test test-fast bench lint clean
 
 install: $(STAMP)
 
@@ -20,6 +20,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# The unit tests alone: every pure piece, no bus, no process.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m unit
 
 BENCH_STAMP := $(VENV)/.installed-bench
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/detector.py [--runs 5] [--iterations 40]
 
-The cloud is the paper's survey scaled up (tests/helpers/clouds.py): lanes 70 m apart flown
+The cloud is the paper's survey scaled up (sim_frontseat/clouds.py): lanes 70 m apart flown
 at 10 m over a seabed 45 m deep with two hills, one lane skipped, 256 beams over 120 degrees
 at 2 Hz and 1.5 m/s, 5 cm range noise, the 14 x 12 x 3 m wreck and a 2 m cylinder, thinned
 to exactly 1,000,000 soundings. Prints detect's time per stage (the first, cold run and the
@@ -34,7 +34,7 @@ from services.detector.planes import (  # noqa: E402
     Grid,
     bin_soundings,
 )
-from tests.helpers.clouds import (  # noqa: E402
+from sim_frontseat.clouds import (  # noqa: E402
     BoxTarget,
     CylinderTarget,
     Hill,

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from runtime import log as logging_setup  # noqa: E402
-from runtime.run import run_mission  # noqa: E402
+from runtime.mission.run import run_mission  # noqa: E402
 from schemas.report import MissionReport  # noqa: E402
 
 

@@ -24,7 +24,8 @@ from runtime.log import RateLimitedLog
 from schemas.base import Message
 from schemas.health import TopicCounters
 from schemas.query import QueryError
-from schemas.topics import PRESENCE, Policy, QueryTopic, Topic
+from schemas.system import PRESENCE
+from schemas.topic import Policy, QueryTopic, Topic
 
 M = TypeVar("M", bound=Message)
 T = TypeVar("T")
@@ -205,6 +206,16 @@ class Subscription(_Stream[tuple[str, M]], Generic[M]):
         """The next message; asyncio.TimeoutError after timeout_s wall seconds."""
         return (await asyncio.wait_for(self._channel.get(), timeout_s))[1]
 
+    async def feed(self, handle: Callable[[M], object]) -> None:
+        """Hand every message to `handle`, until the subscription closes: the daemon that
+        feeds a service's state or its pure core."""
+        async for msg in self:
+            handle(msg)
+
+    def take_nowait(self) -> M:
+        """The next message already here; IndexError when there is none."""
+        return self._channel.get_nowait()[1]
+
 
 @dataclass(frozen=True, slots=True)
 class RawSample:
@@ -274,7 +285,7 @@ def _fail_raw(query: zenoh.Query, reason: str, detail: str) -> None:
         query.drop()
 
 
-class QueryFailure(Exception):
+class RefuseQuery(Exception):
     """Raise from a query handler to answer with this reason and detail."""
 
     def __init__(self, reason: str, detail: str = "") -> None:
@@ -319,7 +330,7 @@ class Queryable(Generic[Req, Rep]):
     ) -> None:
         """Answer queries until cancelled, up to `concurrency` at once.
 
-        A handler's reply is sent as is; QueryFailure becomes an error reply with its reason;
+        A handler's reply is sent as is; RefuseQuery becomes an error reply with its reason;
         any other exception becomes `internal` and is logged, and serving goes on.
         """
         slots = asyncio.Semaphore(concurrency)
@@ -327,7 +338,7 @@ class Queryable(Generic[Req, Rep]):
         async def one(req: Request[Req, Rep]) -> None:
             try:
                 req.reply(await handler(req.message))
-            except QueryFailure as exc:
+            except RefuseQuery as exc:
                 req.fail(exc.reason, exc.detail)
             except asyncio.CancelledError:
                 req.fail("shutting_down", "the service is stopping")

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
 from runtime.codec import Rejected
-from schemas.topics import Policy
+from schemas.topic import Policy
 
 Raw = TypeVar("Raw")
 Item = TypeVar("Item")

@@ -191,7 +191,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from runtime.run import DEFAULT_SCENARIO, run_mission
+    from runtime.mission.run import DEFAULT_SCENARIO, run_mission
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
@@ -248,11 +248,11 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from runtime.bus import Bus, BusConfig, BusError
-    from runtime.replay import replay
+    from runtime.tools.replay import replay
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
-    from runtime.recording import read
+    from runtime.tools.recording import read
 
     listen = args.listen or [DEFAULT_ENDPOINT]
     if not args.connect and (problem := _open_router_problem(listen)):
@@ -292,8 +292,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_topics(args: argparse.Namespace) -> int:
-    from runtime import topics_tool
     from runtime.bus import Bus, BusError
+    from runtime.tools import topics as topics_tool
 
     logging_setup.configure(service="topics", vehicle=args.vehicle, level="error")
 
@@ -321,7 +321,7 @@ def cmd_topics(args: argparse.Namespace) -> int:
 
 
 def cmd_schemas(args: argparse.Namespace) -> int:
-    from runtime.schema_export import write_schemas
+    from runtime.tools.schema_export import write_schemas
 
     out = Path(args.out)
     written = write_schemas(out)

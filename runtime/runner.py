@@ -24,7 +24,7 @@ from runtime.clock import Clock, FollowerClock, WallClock
 from runtime.service import Context, Service
 from schemas.health import Health, ServiceState
 from schemas.log import LogRecord
-from schemas.topics import CLOCK, HEALTH, LOG
+from schemas.system import CLOCK, HEALTH, LOG
 
 HEALTH_PERIOD_S = 1.0  # wall: health is for operators, not mission logic
 LOG_FLUSH_S = 0.2
@@ -144,7 +144,16 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     ctx_ref: list[Context] = []
     # An observer leaves no trace on the vehicle's bus, and could not: it joins read-only.
     announce = not service_cls.observer
-    token = bus.declare_presence(config.name) if announce else None
+    tokens: list[Any] = []
+
+    def on_ready() -> None:
+        # Declared after the service's own subscriptions on the same session, so whoever
+        # sees the token is already routed to them.
+        health.state = "running"
+        if announce:
+            tokens.append(bus.declare_presence(config.name))
+        log.info("service_ready")
+
     status = EXIT_OK
     try:
         async with asyncio.TaskGroup() as tg:
@@ -165,10 +174,9 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
                     log.info("waiting_for_clock")
                     await clock.wait_ready()
                 ctx = Context(name=config.name, service=service_cls, bus=bus, clock=clock,
-                              log=log)
+                              log=log, on_ready=on_ready)
                 ctx_ref.append(ctx)
                 service = service_cls(ctx, params)
-                health.state = "running"
                 log.info("service_started", pid=os.getpid(), clock=config.clock,
                          speed=clock.speed)
                 await service.run()
@@ -198,7 +206,7 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
                             config.vehicle)
         except Exception as exc:  # the bus may already be gone; the exit status still says it
             log.warning("final_health_not_sent", error=repr(exc))
-        if token is not None:
+        for token in tokens:
             token.undeclare()
         await bus.close()
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -3,19 +3,21 @@
 A service subclasses Service, declares a pydantic `Params` model and the topics it `reads`
 and `writes`, and implements one `async def run()` that owns its tasks. The Context it gets
 holds the bus, the mission clock and a logger; it refuses topics the service did not
-declare, so a service's surface is exactly what its class says.
+declare, so a service's surface is exactly what its class says. A service is announced to
+the others (its liveliness token) only when it calls `ctx.ready()`, once it has subscribed
+to what it reads and is able to serve: nobody needs to sleep to wait for it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Generic, TypeVar
 
 from runtime.bus import Bus, Publisher, Queryable, Subscription
 from runtime.clock import Clock
 from runtime.log import set_mission_time
 from schemas.base import Message, Model
-from schemas.topics import QueryTopic, Topic
+from schemas.topic import Policy, QueryTopic, Topic
 
 M = TypeVar("M", bound=Message)
 Req = TypeVar("Req", bound=Message)
@@ -30,11 +32,41 @@ class UndeclaredTopic(Exception):
     pass
 
 
+class Latest(Generic[M]):
+    """The newest message of one topic, kept for its reader (as MOOS's InfoBuffer keeps each
+    variable): no coroutine copies it, the subscription's latest-only channel holds it, and
+    `value` takes whatever has come since the last look."""
+
+    def __init__(self, sub: Subscription[M]) -> None:
+        self._sub = sub
+        self._value: M | None = None
+
+    @property
+    def value(self) -> M | None:
+        """The newest message heard, or None before the first."""
+        while True:
+            try:
+                self._value = self._sub.take_nowait()
+            except IndexError:
+                return self._value
+
+    async def get(self) -> M:
+        """The newest message, waiting for the first one if none has come yet."""
+        value = self.value
+        if value is None:
+            value = self._value = await self._sub.next()
+        return value
+
+    @property
+    def counters(self):
+        return self._sub.counters
+
+
 class Context:
     """What a running service may use. Built by the runner."""
 
     def __init__(self, *, name: str, service: type[Service], bus: Bus, clock: Clock,
-                 log: Any) -> None:
+                 log: Any, on_ready: Callable[[], None] | None = None) -> None:
         self.name = name
         self.vehicle = bus.vehicle
         self.bus = bus
@@ -44,6 +76,16 @@ class Context:
         self._reads = {t.name for t in service.reads}
         self._writes = {t.name for t in service.writes}
         self._service = service.__name__
+        self._on_ready = on_ready
+        self.is_ready = False
+
+    def ready(self) -> None:
+        """Say that the service has subscribed to what it reads and can serve: only now is it
+        announced to the others (its liveliness token). Later calls do nothing."""
+        if not self.is_ready:
+            self.is_ready = True
+            if self._on_ready is not None:
+                self._on_ready()
 
     def use_clock(self, clock: Clock, now: Callable[[], float] | None = None) -> None:
         """For the clock's owner: make `clock` the mission clock of this process; its logs
@@ -66,6 +108,12 @@ class Context:
     def subscribe(self, topic: Topic[M], **parts: str) -> Subscription[M]:
         self._check(topic, self._reads, "subscribes to")
         return self.bus.subscribe(topic, **parts)
+
+    def latest(self, topic: Topic[M], **parts: str) -> Latest[M]:
+        """Subscribe now and keep only the newest message for the reader: `.value`, or
+        `await .get()` for the first."""
+        self._check(topic, self._reads, "subscribes to")
+        return Latest(self.bus.subscribe(topic, policy=Policy.LATEST, capacity=1, **parts))
 
     async def query(self, topic: QueryTopic[Req, Rep], request: Req, *, timeout_s: float,
                     **parts: str) -> Rep:

@@ -1,6 +1,8 @@
-"""Small pure polygon helpers shared by the scenario checks, the simulator and the detector.
+"""Polygon helpers shared by the scenario checks, the simulator, the planner and the detector,
+on Shapely (GEOS): its predicates are exact, and they take whole arrays of points at once.
 
-Polygons are (K, 2) sequences of [north, east]; the closing edge is implied.
+Polygons are (K, 2) sequences of [north, east]; the closing edge is implied. Shapes are built
+with x = north and y = east, so counter-clockwise means counter-clockwise in (north, east).
 """
 
 from __future__ import annotations
@@ -8,6 +10,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import shapely
+
+# Below this (m^2) an area has no surface to survey.
+MIN_AREA_M2 = 1e-6
+
+Polygonal = Sequence[Sequence[float]] | np.ndarray | shapely.Polygon
 
 
 def as_polygon(points: Sequence[Sequence[float]]) -> np.ndarray:
@@ -17,97 +25,86 @@ def as_polygon(points: Sequence[Sequence[float]]) -> np.ndarray:
     return poly
 
 
-def signed_area(poly: np.ndarray) -> float:
-    """Shoelace area, positive when the corners run counter-clockwise in (north, east)."""
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+def shape(poly: Sequence[Sequence[float]] | np.ndarray) -> shapely.Polygon:
+    """The polygon as a prepared Shapely polygon, for testing many points against it."""
+    out = shapely.Polygon(as_polygon(poly))
+    shapely.prepare(out)
+    return out
 
 
-def _segments_cross(p1, p2, q1, q2) -> bool:
-    """Proper or touching intersection of segments p1p2 and q1q2."""
-
-    def orient(a, b, c) -> float:
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-
-    def on_segment(a, b, c) -> bool:
-        return min(a[0], b[0]) <= c[0] <= max(a[0], b[0]) and min(a[1], b[1]) <= c[1] <= max(
-            a[1], b[1]
-        )
-
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and 0 not in (d1, d2, d3, d4):
-        return True
-    return (
-        (d1 == 0 and on_segment(q1, q2, p1))
-        or (d2 == 0 and on_segment(q1, q2, p2))
-        or (d3 == 0 and on_segment(p1, p2, q1))
-        or (d4 == 0 and on_segment(p1, p2, q2))
-    )
+def _shape(poly: Polygonal) -> shapely.Polygon:
+    return poly if isinstance(poly, shapely.Polygon) else shape(poly)
 
 
-def self_intersection(poly: np.ndarray) -> tuple[int, int] | None:
-    """The first pair of non-adjacent edges that meet, or None for a simple polygon."""
+def contains(poly: Polygonal, north: np.ndarray, east: np.ndarray) -> np.ndarray:
+    """Per point: strictly inside (a point on an edge is not), vectorised over the points."""
+    return shapely.contains_xy(_shape(poly), np.asarray(north, float), np.asarray(east, float))
+
+
+def covers(poly: Polygonal, north: np.ndarray, east: np.ndarray) -> np.ndarray:
+    """Per point: inside or on an edge, vectorised over the points."""
+    return shapely.intersects_xy(_shape(poly), np.asarray(north, float), np.asarray(east, float))
+
+
+def problem(points: Sequence[Sequence[float]]) -> str | None:
+    """Why the corners do not make a simple polygon with a surface, as a phrase to follow the
+    field's name ("crosses itself ..."); None when they do. Needs three corners or more."""
+    poly = as_polygon(points)
     k = len(poly)
-    for i in range(k):
-        for j in range(i + 1, k):
-            if j == i + 1 or (i == 0 and j == k - 1):
-                continue  # neighbours share a corner
-            if _segments_cross(poly[i], poly[(i + 1) % k], poly[j], poly[(j + 1) % k]):
-                return i, j
-    return None
-
-
-def contains(poly: np.ndarray, north: np.ndarray, east: np.ndarray) -> np.ndarray:
-    """Even-odd point-in-polygon test, vectorised over the points."""
-    n = np.asarray(north, float)
-    e = np.asarray(east, float)
-    inside = np.zeros(np.broadcast(n, e).shape, dtype=bool)
-    k = len(poly)
-    for i in range(k):
-        (n1, e1), (n2, e2) = poly[i], poly[(i + 1) % k]
-        crosses = (e1 > e) != (e2 > e)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            n_at = n1 + (e - e1) * (n2 - n1) / (e2 - e1)
-        inside ^= crosses & (n < n_at)
-    return inside
+    # GEOS quietly drops a repeated corner, but the lanes and the planner's half-planes are
+    # cut from each edge, and a closed ring's last edge has no length.
+    same = np.flatnonzero((poly == np.roll(poly, -1, axis=0)).all(axis=1))
+    if len(same):
+        i = int(same[0])
+        at = f"[{poly[i, 0]:g}, {poly[i, 1]:g}]"
+        if i == k - 1:
+            return f"repeats its first corner {at} at the end (the last edge is implied)"
+        return f"repeats corner {i} {at} as corner {i + 1}"
+    ring = shapely.Polygon(poly)
+    if shapely.convex_hull(ring).area < MIN_AREA_M2:
+        return "has no surface (its corners are in a line)"
+    if ring.is_valid:
+        return None
+    edges = shapely.linestrings(np.stack([poly, np.roll(poly, -1, axis=0)], axis=1))
+    i, j = shapely.STRtree(edges).query(edges, predicate="intersects")
+    # Neighbouring edges share a corner; only the rest meeting makes the outline cross.
+    apart = (j > i) & ((j - i) % k != 1) & ((i - j) % k != 1)
+    if not apart.any():  # something else GEOS objects to: say it in its words
+        return f"is not a simple polygon ({shapely.is_valid_reason(ring)})"
+    first = np.lexsort((j[apart], i[apart]))[0]
+    a, b = int(i[apart][first]), int(j[apart][first])
+    n, e = shapely.get_coordinates(shapely.intersection(edges[a], edges[b]))[0]
+    return f"crosses itself (edges {a} and {b} meet at [{n:g}, {e:g}])"
 
 
 def sample_inside(poly: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Grid points (M, 2) inside the polygon, plus its corners, no more than spacing_m apart."""
+    """Grid points (M, 2) in the polygon or on its edges, plus its corners, no more than
+    spacing_m apart."""
     lo, hi = poly.min(axis=0), poly.max(axis=0)
     steps = np.maximum(np.ceil((hi - lo) / spacing_m).astype(int) + 1, 2)
     gn, ge = np.meshgrid(np.linspace(lo[0], hi[0], steps[0]), np.linspace(lo[1], hi[1], steps[1]))
     gn, ge = gn.ravel(), ge.ravel()
-    keep = contains(poly, gn, ge)
+    keep = covers(poly, gn, ge)
     return np.vstack([poly, np.column_stack([gn[keep], ge[keep]])])
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Corners (H, 2) of the convex hull, counter-clockwise (Andrew's monotone chain)."""
-    pts = np.unique(np.asarray(points, dtype=float), axis=0)
-    if len(pts) < 3:
-        return pts
-
-    def turn(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
-
-    def half(seq: np.ndarray) -> list[np.ndarray]:
-        chain: list[np.ndarray] = []
-        for p in seq:
-            while len(chain) >= 2 and turn(chain[-2], chain[-1], p) <= 0:
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    """Corners (H, 2) of the convex hull, counter-clockwise from the lowest (north, then east)
+    corner, none on a straight run; the distinct points in that order when fewer than three
+    are not in a line."""
+    pts = np.asarray(points, dtype=float)
+    hull = shapely.normalize(shapely.convex_hull(shapely.multipoints(pts)))
+    if isinstance(hull, shapely.Polygon):
+        # normalize() starts the ring at its lowest corner, clockwise: reversed, counter-
+        # clockwise from the same corner.
+        return shapely.get_coordinates(hull.exterior)[:0:-1]
+    return np.unique(shapely.get_coordinates(hull), axis=0)
 
 
 def narrowest_direction(points: np.ndarray) -> tuple[np.ndarray, float]:
     """(unit vector u, width): the direction along which the points' extent across, the
     width, is smallest. The narrowest strip has a side on a hull edge, so only those are
-    tried."""
+    tried, all at once."""
     hull = convex_hull(points)
     if len(hull) < 3:
         d = hull[-1] - hull[0] if len(hull) == 2 else np.array([1.0, 0.0])

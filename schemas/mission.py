@@ -9,7 +9,7 @@ from pydantic import Field
 
 from schemas.base import Message, Model
 from schemas.detection import DetectionReport
-from schemas.scenario import FrontseatSpec, Inspection, Multibeam, Scenario, Survey, VehicleSpec
+from schemas.scenario import FrontseatSpec, Inspection, MultibeamSpec, Scenario, Survey, VehicleSpec
 
 
 class Phase(StrEnum):
@@ -43,7 +43,7 @@ class MissionSpec(Model):
 
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     survey: Survey = Field(default_factory=Survey)
-    multibeam: Multibeam = Field(default_factory=Multibeam)
+    multibeam: MultibeamSpec = Field(default_factory=MultibeamSpec)
     inspection: Inspection = Field(default_factory=Inspection)
     frontseat: FrontseatSpec = Field(default_factory=FrontseatSpec)
 
@@ -76,3 +76,22 @@ class MissionCheckpoint(Model):
     detection: DetectionReport | None = None
     subareas: list[SubareaState] = Field(default_factory=list)
     mission_done: bool = False
+
+
+class MissionSetup(Model):
+    """What `auv run` tells each service of the mission about to be flown; a service turns
+    it into its own parameters (its `mission_params`), so the mission application names no
+    service and no parameter."""
+
+    name: str = Field(description="the scenario's name: the run's files are named after it")
+    scenario_file: str = Field(description="absolute path of the scenario YAML")
+    spec: MissionSpec
+    speed: float = Field(gt=0, description="the most the mission clock may run, x real time")
+    run_dir: str = Field(description="where the run's files go")
+    crew: list[str] = Field(default_factory=list,
+                            description="the other services and `auv run` itself: the vehicle "
+                            "dives once they are all up")
+
+    def file(self, what: str) -> str:
+        """The run's file for `what` (timeline, trajectory, checkpoint): `<name>.<what>.json`."""
+        return f"{self.run_dir.rstrip('/')}/{self.name}.{what}.json"

@@ -63,7 +63,7 @@ class PlanRequest(Message):
     )
 
 
-class Path(Model):
+class Route(Model):
     """A path to fly: points in north-east-depth, no more than about 1 m apart."""
 
     path_id: str = Field(min_length=1, max_length=128)
@@ -73,7 +73,7 @@ class Path(Model):
     speed_mps: float = Field(gt=0, description="surge speed along it, m/s")
 
     @model_validator(mode="after")
-    def _two_points(self) -> Path:
+    def _two_points(self) -> Route:
         if self.points.shape[0] < 2:
             raise ValueError("a path needs at least two points")
         return self
@@ -87,7 +87,7 @@ class PlanReply(Message):
     """The planner's answer: a flyable path, and how it was made."""
 
     request_id: str
-    path: Path
+    path: Route
     stage: Literal["rrt_star", "smoothed"]
     planning_s: float = Field(ge=0, description="wall time spent, s")
     length_m: float = Field(ge=0)
@@ -98,7 +98,7 @@ class FollowPath(Message):
     """Mission handler to path follower: fly this path, now or after the current one."""
 
     t_s: float = Field(ge=0)
-    path: Path
+    path: Route
     mode: Literal["replace", "append"] = "append"
     label: str = Field(default="", max_length=128, description="e.g. inspect:0, fill:2")
     kind: Literal["hold", "transit", "inspect", "fill"] = Field(

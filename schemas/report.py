@@ -50,7 +50,7 @@ class Coverage(Model):
     final_pct: float = Field(ge=0, le=100)
 
 
-class Limits(Model):
+class FlownLimits(Model):
     """The extremes actually flown."""
 
     max_vertical_speed: float = Field(description="m/s, largest |d(depth)/dt| flown")
@@ -86,7 +86,7 @@ class MissionReport(Model):
         description="[[t, north, east, depth, altitude, heading_deg], ...], at least 1 Hz"
     )
     coverage: Coverage
-    limits: Limits
+    limits: FlownLimits
     timings: Timings
     timeline: list[TimelineEntry]
     following: Following | None = None

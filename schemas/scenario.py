@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, model_validator
 
 from schemas.base import Model
-from schemas.geometry import as_polygon, contains, sample_inside, self_intersection, signed_area
+from schemas.geometry import as_polygon, covers, problem, sample_inside
 
 NorthEast = tuple[float, float]
 
@@ -102,20 +102,16 @@ class Survey(Model):
     def _area_and_windows(self) -> Survey:
         if len(self.area) < 3:
             raise ValueError(f"area has {len(self.area)} corners, a polygon needs at least 3")
-        poly = as_polygon(self.area)
-        crossing = self_intersection(poly)
-        if crossing is not None:
-            i, j = crossing
-            raise ValueError(f"area crosses itself (edges {i} and {j} meet)")
-        if abs(signed_area(poly)) < 1e-6:
-            raise ValueError("area has no surface (its corners are in a line)")
+        wrong = problem(self.area)
+        if wrong is not None:
+            raise ValueError(f"area {wrong}")
         for k, (t0, t1) in enumerate(self.sonar_off):
             if t1 <= t0:
                 raise ValueError(f"sonar_off[{k}] ends ({t1} s) before it starts ({t0} s)")
         return self
 
 
-class Multibeam(Model):
+class MultibeamSpec(Model):
     beams: int = Field(256, ge=2, le=4096)
     swath: float = Field(120.0, gt=0, lt=180, description="full across-track aperture, degrees")
     max_range: PositiveFloat = Field(150.0, description="m")
@@ -145,7 +141,7 @@ class Scenario(Model):
     seabed: Seabed = Field(default_factory=Seabed)
     targets: list[Target] = Field(default_factory=list)
     survey: Survey = Field(default_factory=Survey)
-    multibeam: Multibeam = Field(default_factory=Multibeam)
+    multibeam: MultibeamSpec = Field(default_factory=MultibeamSpec)
     frontseat: FrontseatSpec = Field(default_factory=FrontseatSpec)
     inspection: Inspection = Field(default_factory=Inspection)
 
@@ -161,7 +157,8 @@ class Scenario(Model):
         pts = sample_inside(poly, max(extent / 200.0, 1.0))
         if self.seabed.hills:
             centers = np.asarray([h.center for h in self.seabed.hills], dtype=float)
-            pts = np.vstack([pts, centers[contains(poly, centers[:, 0], centers[:, 1])]])
+            # A hill's top on an edge is still over the area.
+            pts = np.vstack([pts, centers[covers(poly, centers[:, 0], centers[:, 1])]])
         seabed = self.seabed.depth_at(pts[:, 0], pts[:, 1])
         k = int(np.argmin(seabed))
         if seabed[k] <= self.survey.depth:

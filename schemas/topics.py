@@ -1,93 +1,26 @@
-"""The one table of key expressions, their message types and their delivery policies.
+"""The one table of the vehicle's key expressions, their message types and delivery policies.
 
-Every key lives under `auv/<vehicle>/`. A topic's policy decides what a slow subscriber
-loses: LATEST keeps only the newest sample per key (state streams), LOSSLESS keeps all of
-them in order and pushes back on the network when full (commands, reports, data). A retained
-topic keeps its last samples at the publisher, so a subscriber that joins late still gets
-the current state.
+Every key lives under `auv/<vehicle>/`. The framework's own topics (clock, health, log,
+presence) are declared in `schemas.system` and listed here too; how a topic is declared
+(policies, retention) is in `schemas.topic`.
 """
 
 from __future__ import annotations
 
-import string
-from dataclasses import dataclass
-from enum import StrEnum
-from typing import Generic, TypeVar
-
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
-from schemas.clock import ClockTick
 from schemas.detection import DetectionReport
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus
-from schemas.health import Health
-from schemas.log import LogRecord
 from schemas.mission import MissionStatus
 from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState, Setpoint
 from schemas.planning import FollowPath, PathProgress, PlanReply, PlanRequest
 from schemas.query import QueryError
 
-M = TypeVar("M", bound=Message)
-Req = TypeVar("Req", bound=Message)
-Rep = TypeVar("Rep", bound=Message)
+# The framework's own topics, listed here with the vehicle's so that tools see every key.
+from schemas.system import CLOCK, HEALTH, LOG, PRESENCE  # noqa: F401 - re-exported
+from schemas.topic import Policy, QueryTopic, Topic
 
-
-class Policy(StrEnum):
-    LATEST = "latest"
-    LOSSLESS = "lossless"
-
-
-def _fields(pattern: str) -> list[str]:
-    return [f for _, f, _, _ in string.Formatter().parse(pattern) if f]
-
-
-@dataclass(frozen=True)
-class _Keyed:
-    name: str
-    pattern: str
-    doc: str
-
-    def key(self, vehicle: str, **parts: str) -> str:
-        """The concrete key expression, e.g. key("auv1") -> "auv/auv1/nav"."""
-        return self.pattern.format(vehicle=vehicle, **parts)
-
-    def wildcard(self, vehicle: str) -> str:
-        """The key expression that matches every instance: free parts become `*`."""
-        return self.pattern.format(vehicle=vehicle, **{f: "*" for f in self.parts})
-
-    @property
-    def parts(self) -> list[str]:
-        return [f for f in _fields(self.pattern) if f != "vehicle"]
-
-
-@dataclass(frozen=True)
-class Topic(_Keyed, Generic[M]):
-    """A stream of messages of one type."""
-
-    type: type[M]
-    policy: Policy
-    capacity: int
-    retained: int = 0  # samples per key kept for late subscribers; 0: none
-
-    def __post_init__(self) -> None:
-        if self.policy is Policy.LATEST and self.capacity < 1:
-            raise ValueError(f"{self.name}: a latest-only topic keeps at least one key")
-
-
-@dataclass(frozen=True)
-class QueryTopic(_Keyed, Generic[Req, Rep]):
-    """A request/reply service: one request type, one reply type, QueryError on failure."""
-
-    request: type[Req]
-    reply: type[Rep]
-    capacity: int = 64  # queries waiting to be handled
-
-
-# Not retained: a cached tick is old by the time it arrives, and would skew a new follower.
-CLOCK = Topic(
-    "clock", "auv/{vehicle}/clock", "mission time, from the frontseat, 20 Hz wall",
-    ClockTick, Policy.LATEST, capacity=1,
-)
 NAV = Topic(
     "nav", "auv/{vehicle}/nav", "navigation state, 10 Hz mission time",
     NavState, Policy.LATEST, capacity=1, retained=1,
@@ -134,22 +67,11 @@ MISSION_STATUS = Topic(
     "mission_status", "auv/{vehicle}/mission/status", "phase and subareas done",
     MissionStatus, Policy.LATEST, capacity=1, retained=1,
 )
-HEALTH = Topic(
-    "health", "auv/{vehicle}/health/{service}", "each service's health, every second",
-    Health, Policy.LATEST, capacity=256, retained=1,
-)
-LOG = Topic(
-    "log", "auv/{vehicle}/log/{service}", "each service's log records",
-    LogRecord, Policy.LOSSLESS, capacity=4096, retained=8,  # a late monitor sees the latest
-)
 
 PLAN = QueryTopic(
     "plan", "auv/{vehicle}/planner/plan", "start-to-goal path planning",
     PlanRequest, PlanReply,
 )
-
-# Liveliness tokens, one per running service.
-PRESENCE = "auv/{vehicle}/alive/{service}"
 
 TOPICS: dict[str, Topic] = {
     t.name: t

@@ -11,11 +11,11 @@ import math
 
 import numpy as np
 
-from schemas.scenario import Multibeam as MultibeamSpec
+from schemas.scenario import MultibeamSpec
 from sim_frontseat.world import World
 
 
-class Multibeam:
+class MultibeamSonar:
     def __init__(self, spec: MultibeamSpec, world: World, seed: int) -> None:
         self.spec = spec
         self.world = world

@@ -13,16 +13,18 @@ import json
 import math
 import time
 from collections import deque
+from typing import Any
 
 from pydantic import Field, model_validator
 
 from runtime.clock import MasterClock
 from runtime.files import write_atomically
 from runtime.service import Service
+from runtime.tasks import run_with_daemons
 from schemas.base import Model
 from schemas.files import FileError, load_yaml
-from schemas.frontseat import FrontseatCommand, Mode
-from schemas.nav import Setpoint
+from schemas.frontseat import Mode
+from schemas.mission import MissionSetup
 from schemas.scenario import Scenario
 from schemas.topics import (
     CLOCK,
@@ -33,6 +35,7 @@ from schemas.topics import (
     NAV,
     SETPOINT,
 )
+from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.simulation import Simulation
 
 TICK_PERIOD_WALL_S = 0.05  # clock ticks at 20 Hz wall, whatever the speed
@@ -54,7 +57,6 @@ class FrontseatParams(Model):
     wait_for: list[str] = Field(
         default_factory=list, description="services to wait for on the surface before diving")
     wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
-    settle_s: float = Field(1.0, ge=0, description="after they are up: time to subscribe, wall s")
 
     @model_validator(mode="after")
     def _one_scenario(self) -> FrontseatParams:
@@ -75,29 +77,29 @@ class SimFrontseat(Service):
     reads = (SETPOINT, FRONTSEAT_COMMAND)
     writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, MULTIBEAM)
 
+    @classmethod
+    def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
+        return {"scenario_file": setup.scenario_file, "speed": setup.speed,
+                "timeline": setup.file("timeline"), "trajectory": setup.file("trajectory"),
+                "wait_for": setup.crew}
+
     async def run(self) -> None:
         scenario = self.params.scenario
         self.sim = Simulation(scenario)
         self.clock = MasterClock(self.params.speed)
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
-        self._setpoint: Setpoint | None = None
         self.rows: list[list[float | None]] = []
-        self._commands: list[FrontseatCommand] = []
+        self.inputs = BackseatInputs(self.log)
         self.setpoints = self.ctx.subscribe(SETPOINT)
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
+        self.ctx.ready()
         await self._wait_for_crew()
         self.clock.rebase(0.0)
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
                       legs=len(self.sim.legs))
         try:
-            async with asyncio.TaskGroup() as tg:
-                readers = [tg.create_task(self._read_setpoints()),
-                           tg.create_task(self._read_commands(commands))]
-                try:
-                    await self._fly()
-                finally:
-                    for r in readers:
-                        r.cancel()
+            await run_with_daemons(self._fly(), self.setpoints.feed(self.inputs.on_setpoint),
+                                   commands.feed(self.inputs.on_command))
         finally:
             if self.params.trajectory:
                 write_atomically(self.params.trajectory, json.dumps(self.rows) + "\n")
@@ -109,8 +111,9 @@ class SimFrontseat(Service):
         await asyncio.sleep(FLUSH_WALL_S)
 
     async def _wait_for_crew(self) -> None:
-        """On the surface at t = 0, the clock paused, until the named services are up and
-        have had time to subscribe: a backseat that misses the first pings misses data."""
+        """On the surface at t = 0, the clock paused, until the named services are up: each
+        is announced only once subscribed, and a backseat that misses the first pings misses
+        data."""
         p = self.params
         if not p.wait_for:
             return
@@ -122,40 +125,10 @@ class SimFrontseat(Service):
                 await asyncio.sleep(TICK_PERIOD_WALL_S)
 
         self.log.info("waiting_for_services", services=sorted(p.wait_for))
-        async with asyncio.TaskGroup() as tg:
-            ticking = tg.create_task(pause_ticks())
-            try:
-                missing = await self.ctx.bus.wait_for_presence(p.wait_for, p.wait_timeout_s)
-                if missing:
-                    self.log.warning("services_missing", services=missing,
-                                     waited_s=p.wait_timeout_s)
-                else:
-                    await asyncio.sleep(p.settle_s)
-            finally:
-                ticking.cancel()
-
-    async def _read_setpoints(self) -> None:
-        async for sp in self.setpoints:
-            self._setpoint = sp  # the newest wins; applied at the next step
-
-    async def _read_commands(self, commands) -> None:
-        async for cmd in commands:
-            self._commands.append(cmd)
-
-    def _apply_inputs(self) -> None:
-        sim = self.sim
-        fs = sim.frontseat
-        for cmd in self._commands:
-            if cmd.kind == "request_control":
-                fs.on_request_control(sim.t, cmd.reason)
-            else:
-                fs.on_mission_done(sim.t, cmd.reason)
-        self._commands.clear()
-        if self._setpoint is not None:
-            sp, self._setpoint = self._setpoint, None
-            outcome = sim.setpoint(sp)
-            if outcome == "clamped":
-                self.log.debug("setpoint_clamped", depth_m=sp.depth_m, surge_mps=sp.surge_mps)
+        missing = await run_with_daemons(
+            self.ctx.bus.wait_for_presence(p.wait_for, p.wait_timeout_s), pause_ticks())
+        if missing:
+            self.log.warning("services_missing", services=missing, waited_s=p.wait_timeout_s)
 
     def _status(self):
         status = self.sim.frontseat.status(self.sim.t)
@@ -183,7 +156,7 @@ class SimFrontseat(Service):
                 self.log.warning("simulation_behind", behind_s=round(behind, 2),
                                  speed=clock.speed)
                 clock.rebase(sim.t + sim.dt_s)
-            self._apply_inputs()
+            self.inputs.apply(sim)
             step = sim.step()
             nav.put(step.nav)
             if sim.steps % LOG_EVERY_STEPS == 0 or sim.mode is Mode.ENDED:

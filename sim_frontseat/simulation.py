@@ -16,7 +16,7 @@ from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState, Setpoint
 from schemas.scenario import Scenario
 from sim_frontseat.frontseat import Frontseat
-from sim_frontseat.multibeam import Multibeam
+from sim_frontseat.multibeam import MultibeamSonar
 from sim_frontseat.survey import survey_legs
 from sim_frontseat.vehicle import Vehicle, VehicleState
 from sim_frontseat.world import World
@@ -47,7 +47,7 @@ class Simulation:
         heading = math.atan2(first.end[1] - first.start[1], first.end[0] - first.start[0])
         start = VehicleState(scenario.start[0], scenario.start[1], 0.0, heading % (2 * math.pi))
         self.vehicle = Vehicle(scenario.vehicle, start, current_mps)
-        self.multibeam = Multibeam(scenario.multibeam, self.world, scenario.seed)
+        self.multibeam = MultibeamSonar(scenario.multibeam, self.world, scenario.seed)
         self.frontseat = Frontseat(scenario, self.legs, self.world)
         self.steps = 0
         self.pings = 0

@@ -24,7 +24,7 @@ BISECTIONS = 12  # a bracket of a few metres down to under a millimetre
 
 
 @dataclass(frozen=True)
-class Box:
+class OrientedBox:
     """An oriented box: centre, half extents along and across its yaw, depth span."""
 
     north_m: float
@@ -67,13 +67,13 @@ class World:
             np.linspace(self._noise_origin[0], self._noise_origin[0] + extent[0], 200),
             np.linspace(self._noise_origin[1], self._noise_origin[1] + extent[1], 200))
         self._shallowest_m = float(self.seabed.depth_at(gn, ge).min()) - self._noise_bound - 1.0
-        self.boxes: list[Box] = []
+        self.boxes: list[OrientedBox] = []
         self.cylinders: list[Cylinder] = []
         for t in scenario.targets:
             base = float(self.seabed_depth(t.center[0], t.center[1]))
             if isinstance(t, BoxTarget):
                 length, width, height = t.size
-                self.boxes.append(Box(t.center[0], t.center[1], length / 2, width / 2,
+                self.boxes.append(OrientedBox(t.center[0], t.center[1], length / 2, width / 2,
                                       math.radians(t.yaw), base - height, base + EMBED_M))
             elif isinstance(t, CylinderTarget):
                 self.cylinders.append(Cylinder(t.center[0], t.center[1], t.radius,
@@ -181,7 +181,7 @@ class World:
         return t
 
 
-def _ray_box(o: np.ndarray, d: np.ndarray, b: Box) -> np.ndarray:
+def _ray_box(o: np.ndarray, d: np.ndarray, b: OrientedBox) -> np.ndarray:
     """Slab test in the box's own frame; inf where the ray misses."""
     c, s = math.cos(b.yaw_rad), math.sin(b.yaw_rad)
     rel = o - np.array([b.north_m, b.east_m, 0.0])

@@ -26,6 +26,15 @@ REPO = Path(__file__).resolve().parent.parent
 os.environ.setdefault("AUV_HOME", tempfile.mkdtemp(prefix="auv-test-home-"))
 
 
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Each test is marked by its folder: tests/unit (no bus, no process) or
+    tests/integration (real processes, a real router); `make test-fast` runs the first."""
+    for item in items:
+        kind = Path(str(item.path)).relative_to(REPO / "tests").parts[0]
+        if kind in ("unit", "integration"):
+            item.add_marker(kind)
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
@@ -134,25 +143,11 @@ def start_service(procs: Processes, endpoint: str, spec: str, *extra: str,
 
 
 async def wait_present(bus: Bus, *names: str, timeout_s: float = 20.0) -> None:
-    """Wait until every named service holds its liveliness token."""
+    """Wait until every named service holds its liveliness token: it has declared what it
+    reads and serves, so that whatever `bus` sends it from now on reaches it."""
     missing = await bus.wait_for_presence(names, timeout_s)
     if missing:
         raise TimeoutError(f"not present after {timeout_s:g} s: {', '.join(missing)}")
-
-
-async def query_when_served(bus: Bus, topic, request, *, timeout_s: float,
-                            within_s: float = 60.0):
-    """Query until the queryable exists: a process is present a moment before it serves."""
-    from runtime.bus import QueryFailed
-
-    deadline = time.monotonic() + within_s
-    while True:
-        try:
-            return await bus.query(topic, request, timeout_s=timeout_s)
-        except QueryFailed as exc:
-            if exc.reason != "no_queryable" or time.monotonic() > deadline:
-                raise
-            await asyncio.sleep(0.1)
 
 
 async def join_vehicle(endpoint: str, role: str = "service", *, within_s: float = 30.0) -> Bus:

@@ -1,53 +1,41 @@
 """The detector as a service: soundings in during the survey, targets and gaps out after it.
 
-It keeps every ping's soundings as they arrive (a reference per ping, one concatenation at
-the end), and when the frontseat says the survey is done it runs `detect` in a worker
-process, so that the event loop, its health and its clock go on meanwhile. The report and
-the bathymetry model are retained on the bus for services that start later.
+It keeps the survey's pings as they arrive (`SurveySoundings`), and when the frontseat says the
+survey is done it runs `detect` in a worker process, so that the event loop, its health and
+its clock go on meanwhile. The report and the bathymetry model are retained on the bus for
+services that start later.
 """
 
 from __future__ import annotations
 
-import asyncio
 import math
-import multiprocessing as mp
-import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 import numpy as np
 from pydantic import Field
 
+from runtime.bus import Subscription
 from runtime.service import Service
+from runtime.tasks import run_with_daemons, until_cancelled
+from runtime.workers import WorkerPool
 from schemas.base import Model
 from schemas.detection import CoverageGap, DetectedTarget, DetectionReport
-from schemas.mission import MissionSpec
+from schemas.frontseat import FrontseatEvent
+from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.topics import BATHYMETRY, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
 from services.detector.detect import DetectResult, detect
+from services.detector.soundings import SurveySoundings
+
+# Pings still in flight when the survey ends belong to it: mission seconds before the cut.
+SURVEY_TAIL_S = 1.0
 
 
 class DetectorParams(Model):
     mission: MissionSpec = Field(default_factory=MissionSpec)
     max_soundings: int = Field(30_000_000, gt=0, description="kept at most; then pings dropped")
     seed: int = Field(0, ge=0)
-
-
-def plausible(ping: MultibeamPing, max_range_m: float) -> str | None:
-    """Why a well-formed ping still cannot be right, or None."""
-    if ping.soundings.shape[0] > ping.beams:
-        return f"{ping.soundings.shape[0]} soundings from {ping.beams} beams"
-    if ping.soundings.shape[0]:
-        origin = np.array([ping.north_m, ping.east_m, ping.depth_m], dtype=np.float32)
-        reach = np.linalg.norm(ping.soundings - origin, axis=1).max()
-        if reach > max_range_m * 1.05 + 1.0:
-            return f"a sounding {reach:.0f} m away, beyond the sonar's {max_range_m:g} m"
-    return None
-
-
-def _worker_init() -> None:
-    """The worker leaves Ctrl-C to the service, which shuts the pool down in order."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _warm_up() -> None:
@@ -79,60 +67,45 @@ class Detector(Service):
     reads = (MULTIBEAM, FRONTSEAT_EVENT)
     writes = (DETECTION, BATHYMETRY)
 
+    @classmethod
+    def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
+        return {"mission": setup.spec.model_dump(mode="json")}
+
     async def run(self) -> None:
-        self.chunks: list[np.ndarray] = []
-        self.count = 0
-        self.refused = 0
-        self.done = False
-        # A spawned worker: forking a process that runs Zenoh's threads is not safe. Warm it
-        # up now, while the survey runs, so detection does not pay for the start.
-        with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"),
-                                 initializer=_worker_init) as pool:
-            warm = asyncio.get_running_loop().run_in_executor(pool, _warm_up)
-            async with asyncio.TaskGroup() as tg:
-                collecting = tg.create_task(self._collect())
-                try:
-                    await self._wait_for_survey_end()
-                    await warm
-                    await self._detect(pool)
-                finally:
-                    collecting.cancel()
+        self.survey = SurveySoundings(self.params.mission.multibeam.max_range,
+                                      self.params.max_soundings)
+        pings = self.ctx.subscribe(MULTIBEAM)
+        events = self.ctx.subscribe(FRONTSEAT_EVENT)
+        # Warmed now, while the survey runs, so that detection does not pay for the start.
+        async with WorkerPool(1, warm_up=_warm_up, name=self.ctx.name) as pool:
+            self.ctx.ready()
+            await run_with_daemons(self._detect_after_survey(events, pool),
+                                   pings.feed(self._on_ping))
 
-    async def _collect(self) -> None:
-        max_range = self.params.mission.multibeam.max_range
-        async for ping in self.ctx.subscribe(MULTIBEAM):
-            if self.done:
-                continue  # the backseat's own passes are not the survey's
-            why = plausible(ping, max_range)
-            if why is not None:
-                self.refused += 1
-                self.log.warning("ping_refused", seq=ping.seq, reason=why)
-                continue
-            if self.count + len(ping.soundings) > self.params.max_soundings:
-                self.refused += 1
-                continue
-            self.chunks.append(ping.soundings)
-            self.count += len(ping.soundings)
-            self.ctx.detail = (f"{self.count} soundings from {len(self.chunks)} pings, "
-                               f"{self.refused} refused")
+    def _on_ping(self, ping: MultibeamPing) -> None:
+        taken = self.survey.add(ping)
+        if taken.implausible is not None:
+            self.log.warning("ping_refused", seq=ping.seq, reason=taken.implausible)
+        elif taken.kept:
+            s = self.survey
+            self.ctx.detail = f"{s.count} soundings from {s.pings} pings, {s.refused} refused"
 
-    async def _wait_for_survey_end(self) -> None:
-        async for ev in self.ctx.subscribe(FRONTSEAT_EVENT):
+    async def _detect_after_survey(self, events: Subscription[FrontseatEvent],
+                                   pool: WorkerPool) -> None:
+        async for ev in events:
             if ev.kind == "survey_done":
-                self.log.info("survey_done", t_s=ev.t_s, soundings=self.count,
-                              pings=len(self.chunks), refused=self.refused)
-                return
-
-    async def _detect(self, pool: ProcessPoolExecutor) -> None:
-        # Let pings still in flight at the survey's end land before the cut.
-        await self.ctx.clock.sleep(1.0)
-        self.done = True
+                s = self.survey
+                self.log.info("survey_done", t_s=ev.t_s, soundings=s.count, pings=s.pings,
+                              refused=s.refused)
+                break
+        else:
+            return  # the bus closed first
+        await pool.warmed()
+        await self.ctx.clock.sleep(SURVEY_TAIL_S)
+        soundings = self.survey.cut()
         spec = self.params.mission
-        soundings = np.concatenate(self.chunks) if self.chunks else np.zeros((0, 3), np.float32)
-        self.chunks = []
         started = time.perf_counter()
-        loop = asyncio.get_running_loop()
-        result = await loop.run_in_executor(pool, run_detect, soundings, spec, self.params.seed)
+        result = await pool.run(run_detect, soundings, spec, self.params.seed)
         detect_s = time.perf_counter() - started
         t = self.ctx.clock.now()
         report = to_message(result, t, spec.inspection.gap_cell, detect_s)
@@ -143,5 +116,5 @@ class Detector(Service):
                       gaps=len(report.gaps), detect_s=round(detect_s, 3),
                       stages={k: round(v, 3) for k, v in result.timings.items()})
         self.ctx.detail = (f"{len(report.targets)} targets, {len(report.gaps)} gaps from "
-                           f"{result.soundings} soundings, {self.refused} refused")
-        await asyncio.Event().wait()  # keep serving the retained report until stopped
+                           f"{result.soundings} soundings, {self.survey.refused} refused")
+        await until_cancelled()  # the retained report is served by this publisher

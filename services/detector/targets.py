@@ -1,7 +1,7 @@
 """Targets: soundings standing above their seabed plane, clustered into objects and boxed.
 
 A cluster is a connected component of the graph linking candidate soundings closer than a link
-distance; each object gets the minimum-area rectangle of its convex hull.
+distance; each object gets the minimum-area rectangle around it (Shapely's oriented envelope).
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import cKDTree
 
 # A target must hold at least this many soundings. False echoes (spikes, fish, bubbles) come
 # alone or in small bunches of two or three. A lone one is dropped before clustering (see
@@ -50,35 +51,24 @@ class Rect:
 
 
 def min_area_rect(ne: np.ndarray) -> Rect:
-    """Minimum-area rectangle around points (K, 2) of [north, east].
-
-    The best rectangle has a side on an edge of the convex hull (Freeman and Shapira 1975, the
-    rotating-calipers result); every hull edge is tried at once.
-    """
+    """Minimum-area rectangle around points (K, 2) of [north, east]; for points in a line, the
+    segment they span (zero width), and for one point, that point."""
     pts = np.asarray(ne, dtype=np.float64)
+    # About the mean, so that GEOS works on small numbers wherever the survey lies.
     mean = pts.mean(axis=0)
-    local = pts - mean
-    try:
-        hull = local[ConvexHull(local).vertices]
-    except (QhullError, ValueError):
-        hull = None
-    if hull is None or len(hull) < 3:
-        # Collinear or too few points: the extent along the principal axis, zero width.
-        u = _principal_axis(local)
-        dirs = u[None, :]
-        hull = local
-    else:
-        edges = np.roll(hull, -1, axis=0) - hull
-        norm = np.linalg.norm(edges, axis=1)
-        dirs = edges[norm > 0] / norm[norm > 0, None]
-    perp = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    pu = hull @ dirs.T  # (K, edges)
-    pv = hull @ perp.T
-    lo_u, hi_u, lo_v, hi_v = pu.min(0), pu.max(0), pv.min(0), pv.max(0)
-    k = int(np.argmin((hi_u - lo_u) * (hi_v - lo_v)))
-    centre = mean + 0.5 * (lo_u[k] + hi_u[k]) * dirs[k] + 0.5 * (lo_v[k] + hi_v[k]) * perp[k]
-    return Rect(centre, dirs[k], perp[k], 0.5 * float(hi_u[k] - lo_u[k]),
-                0.5 * float(hi_v[k] - lo_v[k]))
+    box = shapely.oriented_envelope(shapely.multipoints(pts - mean))
+    corners = shapely.get_coordinates(box)
+    if len(corners) < 2:
+        return Rect(mean + corners[0], np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, 0.0)
+    side = corners[1] - corners[0]
+    length = float(np.linalg.norm(side))
+    u = side / length
+    v = np.array([-u[1], u[0]])
+    if len(corners) < 5:  # the segment
+        return Rect(mean + 0.5 * (corners[0] + corners[1]), u, v, 0.5 * length, 0.0)
+    # The ring's first three corners: its centre is halfway along the diagonal.
+    return Rect(mean + 0.5 * (corners[0] + corners[2]), u, v, 0.5 * length,
+                0.5 * float(np.linalg.norm(corners[2] - corners[1])))
 
 
 def grow_to_seabed(rect: Rect, lower_ne: np.ndarray, reach_m: float) -> Rect:
@@ -116,13 +106,6 @@ def rect_size_yaw(rect: Rect) -> tuple[float, float, float]:
     if yaw >= np.pi:  # the modulo can round up to pi itself
         yaw = 0.0
     return max(a, b), min(a, b), yaw
-
-
-def _principal_axis(local: np.ndarray) -> np.ndarray:
-    if len(local) < 2 or not np.any(local):
-        return np.array([1.0, 0.0])
-    _, _, vt = np.linalg.svd(local, full_matrices=False)
-    return vt[0]
 
 
 def cluster(xyz: np.ndarray, link_m: float) -> np.ndarray:

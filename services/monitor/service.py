@@ -13,8 +13,11 @@ import sys
 
 from pydantic import Field
 
-from runtime.service import Service
+from runtime.bus import PresenceWatch
+from runtime.service import Latest, Service
+from runtime.tasks import run_with_daemons
 from schemas.base import Model
+from schemas.monitor import MonitorSnapshot
 from schemas.topics import (
     DETECTION,
     FRONTSEAT_EVENT,
@@ -49,38 +52,37 @@ class Monitor(Service):
         p = self.params
         self.state = MonitorState(self.ctx.vehicle, p.endpoint, p.log_lines)
         st = self.state
+        # What the snapshot shows only the newest of is read when it is drawn.
+        self.latest: dict[str, Latest] = {
+            "status": self.ctx.latest(FRONTSEAT_STATUS),
+            "nav": self.ctx.latest(NAV),
+            "mission": self.ctx.latest(MISSION_STATUS),
+            "detection": self.ctx.latest(DETECTION),
+        }
         feeds = [
-            (self.ctx.subscribe(FRONTSEAT_STATUS), lambda m: setattr(st, "status", m)),
-            (self.ctx.subscribe(FRONTSEAT_EVENT), st.on_event),
-            (self.ctx.subscribe(NAV), lambda m: setattr(st, "nav", m)),
-            (self.ctx.subscribe(MISSION_STATUS), lambda m: setattr(st, "mission", m)),
-            (self.ctx.subscribe(DETECTION), lambda m: setattr(st, "detection", m)),
-            (self.ctx.subscribe(HEALTH), st.on_health),
-            (self.ctx.subscribe(LOG), st.on_log),
+            self.ctx.subscribe(FRONTSEAT_EVENT).feed(st.on_event),
+            self.ctx.subscribe(HEALTH).feed(st.on_health),
+            self.ctx.subscribe(LOG).feed(st.on_log),
         ]
-        async with asyncio.TaskGroup() as tg:
-            tasks = [tg.create_task(self._feed(sub, handle)) for sub, handle in feeds]
-            tasks.append(tg.create_task(self._presence()))
-            try:
-                await (self._once() if p.once else self._live())
-            finally:
-                for t in tasks:
-                    t.cancel()
+        presence = self.ctx.bus.watch_presence()
+        self.ctx.ready()
+        await run_with_daemons(self._once() if p.once else self._live(), *feeds,
+                               self._presence(presence))
 
-    @staticmethod
-    async def _feed(sub, handle) -> None:
-        async for msg in sub:
-            handle(msg)
-
-    async def _presence(self) -> None:
-        async for change in self.ctx.bus.watch_presence():
+    async def _presence(self, presence: PresenceWatch) -> None:
+        async for change in presence:
             self.state.on_presence(change.service, change.alive)
+
+    def _snapshot(self) -> MonitorSnapshot:
+        for attr, latest in self.latest.items():
+            setattr(self.state, attr, latest.value)
+        return self.state.snapshot()
 
     async def _once(self) -> None:
         # Listen long enough for the retained state and two health records of each service
         # (rates need two), then print.
         await asyncio.sleep(self.params.gather_s)
-        snap = self.state.snapshot()
+        snap = self._snapshot()
         text = snap.model_dump_json(indent=1) if self.params.json_out else render(snap, 120)
         sys.stdout.write(text + "\n")
         sys.stdout.flush()
@@ -89,7 +91,7 @@ class Monitor(Service):
         tty = sys.stdout.isatty()
         while True:
             width = shutil.get_terminal_size((120, 40)).columns
-            screen = render(self.state.snapshot(), width=width)
+            screen = render(self._snapshot(), width=width)
             sys.stdout.write((HOME_AND_CLEAR if tty else "\n") + screen + "\n")
             sys.stdout.flush()
             await asyncio.sleep(self.params.refresh_s)

@@ -7,18 +7,15 @@ nothing to fly it stays silent: the frontseat's setpoint timeout then takes over
 
 from __future__ import annotations
 
-import asyncio
-from collections import deque
-
 from pydantic import Field
 
-from runtime.service import Service
+from runtime.service import Latest, Service
+from runtime.tasks import run_with_daemons
 from schemas.base import Model
 from schemas.nav import NavState, Setpoint
-from schemas.planning import FollowPath, PathProgress
 from schemas.topics import FOLLOW_PATH, NAV, PATH_PROGRESS, SETPOINT
-from services.path_follower.los import IntegralLos, LosParams
-from services.path_follower.path import Polyline
+from services.path_follower.los import LosParams
+from services.path_follower.queue import PathQueue
 
 PROGRESS_PERIOD_S = 1.0  # mission time
 NAV_STALE_S = 2.0  # no setpoint from a navigation fix older than this (mission time)
@@ -31,14 +28,6 @@ class FollowerParams(Model):
     acceptance_m: float = Field(5.0, gt=0)
 
 
-class Active:
-    """The path being flown and its guidance."""
-
-    def __init__(self, cmd: FollowPath, params: LosParams) -> None:
-        self.cmd = cmd
-        self.los = IntegralLos(Polyline(cmd.path.points), params)
-
-
 class PathFollower(Service):
     name = "follower"
     Params = FollowerParams
@@ -47,88 +36,37 @@ class PathFollower(Service):
 
     async def run(self) -> None:
         p = self.params
-        self.los_params = LosParams(lookahead_m=p.lookahead_m, integral_gain=p.integral_gain,
-                                    acceptance_m=p.acceptance_m)
-        self.nav: NavState | None = None
-        self.active: Active | None = None
-        self.queue: deque[FollowPath] = deque()
-        self.done: list[str] = []
-        self.cross_track_m = 0.0
-        async with asyncio.TaskGroup() as tg:
-            tasks = [tg.create_task(self._read_nav()), tg.create_task(self._read_paths())]
-            try:
-                await self._guide()
-            finally:
-                for t in tasks:
-                    t.cancel()
+        self.paths = PathQueue(LosParams(lookahead_m=p.lookahead_m,
+                                         integral_gain=p.integral_gain,
+                                         acceptance_m=p.acceptance_m), self.log)
+        nav = self.ctx.latest(NAV)
+        commands = self.ctx.subscribe(FOLLOW_PATH)
+        self.ctx.ready()
+        await run_with_daemons(self._guide(nav), commands.feed(self.paths.receive))
 
-    async def _read_nav(self) -> None:
-        async for nav in self.ctx.subscribe(NAV):
-            self.nav = nav
-
-    async def _read_paths(self) -> None:
-        async for cmd in self.ctx.subscribe(FOLLOW_PATH):
-            if len(cmd.path.points) < 2:
-                continue
-            if cmd.mode == "replace":
-                if self.active is not None:
-                    self.log.info("path_replaced", old=self.active.cmd.path.path_id,
-                                  new=cmd.path.path_id, dropped=len(self.queue))
-                self.queue.clear()
-                self.active = None
-            self.queue.append(cmd)
-            self.log.info("path_received", path_id=cmd.path.path_id, mode=cmd.mode,
-                          label=cmd.label, length_m=round(cmd.path.length_m, 1),
-                          queued=len(self.queue))
-
-    def _next_path(self) -> None:
-        while self.active is None and self.queue:
-            cmd = self.queue.popleft()
-            try:
-                self.active = Active(cmd, self.los_params)
-            except ValueError as exc:  # a degenerate path: nothing to fly
-                self.log.warning("path_refused", path_id=cmd.path.path_id, error=str(exc))
-                self.done.append(cmd.path.path_id)
-
-    async def _guide(self) -> None:
+    async def _guide(self, navs: Latest[NavState]) -> None:
         clock = self.ctx.clock
+        paths = self.paths
         setpoints = self.ctx.publisher(SETPOINT)
         progress = self.ctx.publisher(PATH_PROGRESS)
         next_progress = 0.0
-        idle_logged = False
+        cross_track_m = 0.0
         async for t in clock.every(1.0 / self.params.rate_hz):
-            self._next_path()
-            nav = self.nav
+            active = paths.current()
+            nav = navs.value
             changed = False
-            if self.active is not None and nav is not None and t - nav.t_s <= NAV_STALE_S:
-                idle_logged = False
-                g = self.active.los.update(nav.t_s, nav.north_m, nav.east_m)
-                self.cross_track_m = g.cross_track_m
+            if active is not None and nav is not None and t - nav.t_s <= NAV_STALE_S:
+                paths.flying()
+                g = active.los.update(nav.t_s, nav.north_m, nav.east_m)
+                cross_track_m = g.cross_track_m
                 setpoints.put(Setpoint(t_s=t, heading_rad=g.heading_rad, depth_m=g.depth_m,
-                                       surge_mps=self.active.cmd.path.speed_mps,
+                                       surge_mps=active.cmd.path.speed_mps,
                                        source=self.ctx.name))
                 if g.done:
-                    path_id = self.active.cmd.path.path_id
-                    self.done.append(path_id)
-                    self.log.info("path_done", path_id=path_id, label=self.active.cmd.label)
-                    self.active = None
+                    paths.finish()
                     changed = True
-                    self._next_path()
-            elif self.active is None and not idle_logged and self.done:
-                self.log.info("follower_idle", paths_done=len(self.done))
-                idle_logged = True
+            else:
+                paths.idle()
             if changed or t >= next_progress:
-                progress.put(self._progress(t))
+                progress.put(paths.progress(t, cross_track_m))
                 next_progress = t + PROGRESS_PERIOD_S
-
-    def _progress(self, t: float) -> PathProgress:
-        a = self.active
-        return PathProgress(
-            t_s=t,
-            path_id=a.cmd.path.path_id if a else None,
-            along_m=a.los.along_m if a else 0.0,
-            length_m=a.los.path.length if a else 0.0,
-            cross_track_m=self.cross_track_m if a else 0.0,
-            queued=len(self.queue),
-            done=self.done[-50:],
-        )

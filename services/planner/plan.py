@@ -22,7 +22,7 @@ from services.planner.problem import (
     NO_PATH,
     START_INVALID,
     Budget,
-    Limits,
+    MotionLimits,
     PlanError,
     Query,
     state,
@@ -122,7 +122,7 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
         raise PlanError(INVALID_REQUEST, "seed must be a non-negative integer")
     if not math.isfinite(margin) or margin < 0:
         raise PlanError(INVALID_REQUEST, "margin must be >= 0")
-    limits = Limits(float(speed), float(min_turn_radius), float(max_vertical_speed),
+    limits = MotionLimits(float(speed), float(min_turn_radius), float(max_vertical_speed),
                     float(min_altitude), math.inf if max_depth is None else float(max_depth),
                     float(min_depth))
     query = Query(s, g, limits, Budget(float(budget_s), int(seed)))

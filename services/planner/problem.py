@@ -29,7 +29,7 @@ class PlanError(Exception):
 
 
 @dataclass(frozen=True)
-class Limits:
+class MotionLimits:
     """What the vehicle can fly and where it may go."""
 
     speed_mps: float
@@ -93,5 +93,5 @@ class Query:
 
     start: np.ndarray
     goal: np.ndarray
-    limits: Limits
+    limits: MotionLimits
     budget: Budget

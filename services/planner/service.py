@@ -1,24 +1,21 @@
 """The planner as a service: answers the PLAN query with `plan()`, each solve in a worker
 process (planning is CPU-bound), several queries in flight; a query the planner cannot answer
-gets a QueryFailure with the planner's reason, never a crash.
+gets a RefuseQuery with the planner's reason, never a crash.
 """
 
 from __future__ import annotations
 
-import asyncio
 import math
-import multiprocessing
-import signal
 import time
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from pydantic import Field
 
-from runtime.bus import QueryFailure
+from runtime.bus import RefuseQuery
 from runtime.service import Service
+from runtime.workers import WorkerPool
 from schemas.base import Model
-from schemas.planning import Path, PlanReply, PlanRequest
+from schemas.planning import PlanReply, PlanRequest, Route
 from schemas.topics import PLAN
 
 
@@ -52,11 +49,6 @@ def solve(request: PlanRequest, margin_m: float, smooth: bool,
             "note": result.note}
 
 
-def _worker_init() -> None:
-    """Workers leave Ctrl-C to the service, which shuts the pool down in order."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def warm_up() -> None:
     """Import the planner and load IPOPT, so that the first real query does not pay for it."""
     from services.planner import plan
@@ -74,51 +66,33 @@ class Planner(Service):
     writes = (PLAN,)
 
     async def run(self) -> None:
-        loop = asyncio.get_running_loop()
         p = self.params
-        # Spawned, not forked: this process runs Zenoh's threads, which a fork would copy
-        # mid-flight.
-        pool = ProcessPoolExecutor(max_workers=p.workers,
-                                   mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_worker_init)
+        queries = self.ctx.queryable(PLAN)
         answered = failed = 0
 
         async def handle(request: PlanRequest) -> PlanReply:
             nonlocal answered, failed
             started = time.perf_counter()
-            out = await loop.run_in_executor(pool, solve, request, p.margin_m, p.smooth,
-                                             p.smooth_time_s)
+            out = await pool.run(solve, request, p.margin_m, p.smooth, p.smooth_time_s)
             planning_s = time.perf_counter() - started
             if "error" in out:
                 failed += 1
                 self.ctx.detail = f"{answered} planned, {failed} refused"
                 self.log.info("plan_refused", request_id=request.request_id,
                               reason=out["error"], detail=out["detail"][:200])
-                raise QueryFailure(out["error"], out["detail"][:500])
+                raise RefuseQuery(out["error"], out["detail"][:500])
             answered += 1
             self.ctx.detail = f"{answered} planned, {failed} refused"
             self.log.info("planned", request_id=request.request_id, stage=out["stage"],
                           length_m=round(out["length_m"], 1), planning_s=round(planning_s, 3))
-            path = Path(path_id=request.request_id, points=out["points"],
-                        speed_mps=request.limits.speed_mps)
+            path = Route(path_id=request.request_id, points=out["points"],
+                         speed_mps=request.limits.speed_mps)
             return PlanReply(request_id=request.request_id, path=path, stage=out["stage"],
                              planning_s=planning_s, length_m=out["length_m"],
                              note=out["note"][:500])
 
-        warming: list[asyncio.Future] = []
-        try:
-            queries = self.ctx.queryable(PLAN)
-            # Warm every worker while already serving: a query that comes meanwhile waits
-            # behind the warm-up in the pool instead of finding nobody there.
-            warming = [loop.run_in_executor(pool, warm_up) for _ in range(p.workers)]
-            for fut in warming:
-                fut.add_done_callback(self._warmed)
+        # Ready while the workers still warm up: a query that comes meanwhile waits behind the
+        # warm-up in the pool instead of finding nobody there.
+        async with WorkerPool(p.workers, warm_up=warm_up, name=self.ctx.name) as pool:
+            self.ctx.ready()
             await queries.serve(handle, concurrency=p.workers + p.queue)
-        finally:
-            for fut in warming:
-                fut.cancel()
-            pool.shutdown(wait=False, cancel_futures=True)
-
-    def _warmed(self, fut: asyncio.Future) -> None:
-        if not fut.cancelled() and fut.exception() is not None:
-            self.log.warning("warm_up_failed", error=repr(fut.exception()))

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 from scipy.ndimage import minimum_filter
 
-from services.planner.problem import Limits
+from services.planner.problem import MotionLimits
 from services.planner.validity import Validity
 
 NODE_SPACING_M = 0.9  # nominal spacing of the decision points
@@ -80,7 +80,7 @@ def turn_radii(points: np.ndarray) -> np.ndarray:
         return np.where(np.abs(cross) > 0, prod / (2.0 * np.abs(cross)), np.inf)
 
 
-def check_path(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Limits,
+def check_path(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: MotionLimits,
                validity: Validity) -> list[str]:
     """Every limit a polyline breaks, as phrases; empty when it is flyable.
 
@@ -171,7 +171,7 @@ def _unwrapped_headings(ref: np.ndarray, start_rad: float, goal_rad: float):
     return psi, goal
 
 
-def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Limits,
+def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: MotionLimits,
            validity: Validity, *, time_limit_s: float = 2.0) -> Smoothed:
     """Shorten and smooth a flyable polyline from start to goal.
 

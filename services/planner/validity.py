@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from schemas.bathymetry import BathymetryModel
-from schemas.geometry import as_polygon, contains
+from schemas.geometry import as_polygon, covers, shape
 from schemas.planning import Obstacle
 
 
 @dataclass(frozen=True)
-class Box:
+class InflatedBox:
     """An obstacle inflated by the margin: half extents along and across its yaw, depth span."""
 
     north_m: float
@@ -30,7 +30,7 @@ class Box:
     bottom_m: float
 
     @classmethod
-    def from_obstacle(cls, ob: Obstacle, margin_m: float) -> Box:
+    def from_obstacle(cls, ob: Obstacle, margin_m: float) -> InflatedBox:
         return cls(ob.center_m[0], ob.center_m[1], math.cos(ob.yaw_rad), math.sin(ob.yaw_rad),
                    0.5 * ob.size_m[0] + margin_m, 0.5 * ob.size_m[1] + margin_m,
                    ob.top_depth_m - margin_m, ob.bottom_depth_m + margin_m)
@@ -67,8 +67,10 @@ class Validity:
         self.seabed = seabed
         self.obstacles = tuple(obstacles)
         self.margin_m = float(margin_m)
-        self.boxes = tuple(Box.from_obstacle(ob, self.margin_m) for ob in self.obstacles)
+        self.boxes = tuple(InflatedBox.from_obstacle(ob, self.margin_m) for ob in self.obstacles)
         self.area = None if area is None else as_polygon(area)
+        # Prepared once: the search tests a few points at a time, thousands of times.
+        self._area = None if self.area is None else shape(self.area)
 
     def seabed_depth(self, north: np.ndarray, east: np.ndarray) -> np.ndarray:
         """Seabed depth at the points; +inf without a seabed model."""
@@ -92,7 +94,7 @@ class Validity:
         for i, box in enumerate(self.boxes):
             if np.any(box.inside(pts)):
                 found.append(f"inside obstacle {i}")
-        if self.area is not None and not np.all(contains(self.area, pts[:, 0], pts[:, 1])):
+        if self._area is not None and not np.all(covers(self._area, pts[:, 0], pts[:, 1])):
             found.append("outside the area")
         return found
 
@@ -105,8 +107,8 @@ class Validity:
             ok &= self.seabed.depth_at(pts[:, 0], pts[:, 1]) - z >= self.min_altitude_m
         for box in self.boxes:
             ok &= ~box.inside(pts)
-        if self.area is not None:
-            ok &= contains(self.area, pts[:, 0], pts[:, 1])
+        if self._area is not None:
+            ok &= covers(self._area, pts[:, 0], pts[:, 1])
         return ok
 
     def valid(self, pts: np.ndarray) -> bool:
@@ -122,4 +124,4 @@ class Validity:
             self.seabed.depth_at(pts[:, 0], pts[:, 1]) - z < self.min_altitude_m
         ):
             return False
-        return self.area is None or bool(np.all(contains(self.area, pts[:, 0], pts[:, 1])))
+        return self._area is None or bool(np.all(covers(self._area, pts[:, 0], pts[:, 1])))

@@ -7,8 +7,8 @@ import asyncio
 
 from pydantic import Field
 
-from runtime.recording import McapRecorder, topic_of
 from runtime.service import Service
+from runtime.tools.recording import McapRecorder, topic_of
 from schemas.base import Model
 from schemas.topics import TOPICS
 
@@ -25,9 +25,11 @@ class Recorder(Service):
     async def run(self) -> None:
         rec = McapRecorder(self.params.out)
         unknown = 0
+        samples = self.ctx.bus.subscribe_raw()
+        self.ctx.ready()
         self.log.info("recording", path=self.params.out)
         try:
-            async for sample in self.ctx.bus.subscribe_raw():
+            async for sample in samples:
                 topic = topic_of(sample.key, self.ctx.vehicle)
                 if topic is None:
                     unknown += 1

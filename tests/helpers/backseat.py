@@ -27,14 +27,20 @@ from tests.conftest import Processes, start_service
 
 
 def start_frontseat(procs: Processes, endpoint: str, scenario: Scenario, speed: float,
-                    timeline: Path | None = None) -> subprocess.Popen:
+                    timeline: Path | None = None,
+                    wait_for: tuple[str, ...] = ()) -> subprocess.Popen:
+    """The frontseat as a service; it dives at once, or once the `wait_for` services are up
+    (until then its clock ticks, paused, so that they can start)."""
     params = {"scenario": scenario.model_dump(mode="json"), "speed": speed,
-              "timeline": str(timeline) if timeline else None}
+              "timeline": str(timeline) if timeline else None, "wait_for": list(wait_for)}
     return start_service(procs, endpoint, "frontseat", "--params", json.dumps(params),
                          name="frontseat")
 
 
 class TestBackseat:
+    """Subscribes as soon as it is made: make it before the frontseat starts, and it hears
+    everything the frontseat says."""
+
     __test__ = False  # not a pytest class
 
     def __init__(self, bus: Bus) -> None:
@@ -46,16 +52,16 @@ class TestBackseat:
         self._event_seen = asyncio.Event()
         self._setpoints = bus.publisher(SETPOINT)
         self._commands = bus.publisher(FRONTSEAT_COMMAND)
+        self._ticks = bus.subscribe(CLOCK)
+        self._feeds = [(bus.subscribe(FRONTSEAT_EVENT), self._on_event),
+                       (bus.subscribe(NAV), self.nav.append),
+                       (bus.subscribe(FRONTSEAT_STATUS), self._on_status)]
         self._stack = AsyncExitStack()
 
     async def __aenter__(self) -> TestBackseat:
         self._tg = await self._stack.enter_async_context(asyncio.TaskGroup())
-        self._tasks = [
-            self._tg.create_task(self.clock.follow(aiter(self.bus.subscribe(CLOCK)))),
-            self._tg.create_task(self._record_events()),
-            self._tg.create_task(self._record_nav()),
-            self._tg.create_task(self._record_status()),
-        ]
+        self._tasks = [self._tg.create_task(self.clock.follow(aiter(self._ticks))),
+                       *(self._tg.create_task(sub.feed(on)) for sub, on in self._feeds)]
         return self
 
     async def __aexit__(self, *exc) -> None:
@@ -63,18 +69,12 @@ class TestBackseat:
             t.cancel()
         await self._stack.aclose()
 
-    async def _record_events(self) -> None:
-        async for ev in self.bus.subscribe(FRONTSEAT_EVENT):
-            self.events.append(ev)
-            self._event_seen.set()
+    def _on_event(self, ev: FrontseatEvent) -> None:
+        self.events.append(ev)
+        self._event_seen.set()
 
-    async def _record_nav(self) -> None:
-        async for nav in self.bus.subscribe(NAV):
-            self.nav.append(nav)
-
-    async def _record_status(self) -> None:
-        async for st in self.bus.subscribe(FRONTSEAT_STATUS):
-            self.status = st
+    def _on_status(self, st: FrontseatStatus) -> None:
+        self.status = st
 
     async def wait_event(self, kind: str, timeout_s: float = 60.0) -> FrontseatEvent:
         async def seen() -> FrontseatEvent:

@@ -19,11 +19,11 @@ from schemas.nav import NavState, Setpoint
 from schemas.planning import (
     FollowPath,
     Obstacle,
-    Path,
     PathProgress,
     PlanReply,
     PlanRequest,
     Pose,
+    Route,
     VehicleLimits,
 )
 from schemas.query import QueryError
@@ -33,7 +33,7 @@ _rng = np.random.default_rng(3)
 _POINTS = np.cumsum(_rng.normal(size=(40, 3)), axis=0)
 _SOUNDINGS = (_rng.normal(size=(256, 3)) * [50, 50, 2] + [0, 0, 45]).astype("<f4")
 _PLANES = _rng.normal(size=(6, 8, 3))
-_PATH = Path(path_id="p-7", points=_POINTS, speed_mps=1.5)
+_PATH = Route(path_id="p-7", points=_POINTS, speed_mps=1.5)
 _BATHY = BathymetryModel(t_s=12.5, origin_m=(-10.0, 5.0), cell_m=5.0, planes=_PLANES)
 _LIMITS = VehicleLimits(speed_mps=1.5, min_turn_radius_m=15, max_vertical_speed_mps=0.3,
                         min_altitude_m=4, max_depth_m=100)

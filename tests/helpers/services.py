@@ -8,9 +8,10 @@ import time
 
 from pydantic import Field
 
-from runtime.bus import QueryFailure
+from runtime.bus import RefuseQuery
 from runtime.clock import MasterClock
 from runtime.service import Service
+from runtime.tasks import run_with_daemons, until_cancelled
 from schemas.base import Model
 from schemas.topics import CLOCK
 from tests.helpers.messages import ADD, ECHO_IN, ECHO_OUT, FLOOD, REPORT, RETAINED, STATE, Probe
@@ -32,14 +33,10 @@ class Echo(Service):
     writes = tuple(ECHO_OUT.values())
 
     async def run(self) -> None:
-        async def relay(type_name: str) -> None:
-            out = self.ctx.publisher(ECHO_OUT[type_name])
-            async for msg in self.ctx.subscribe(ECHO_IN[type_name]):
-                out.put(msg)
-
-        async with asyncio.TaskGroup() as tg:
-            for type_name in ECHO_IN:
-                tg.create_task(relay(type_name))
+        relays = [self.ctx.subscribe(ECHO_IN[name]).feed(self.ctx.publisher(ECHO_OUT[name]).put)
+                  for name in ECHO_IN]
+        self.ctx.ready()
+        await run_with_daemons(until_cancelled(), *relays)
 
 
 class ClockParams(Model):
@@ -57,6 +54,7 @@ class ClockMaster(Service):
     async def run(self) -> None:
         master = MasterClock(self.params.speed)
         pub = self.ctx.publisher(CLOCK)
+        self.ctx.ready()
         while True:
             pub.put(master.tick())
             await asyncio.sleep(1.0 / self.params.rate_hz)
@@ -75,6 +73,7 @@ class Ticker(Service):
 
     async def run(self) -> None:
         pub = self.ctx.publisher(REPORT, service=self.ctx.name)
+        self.ctx.ready()
         seq = 0
         async for _due in self.ctx.clock.every(self.params.period_s):
             pub.put(Probe(seq=seq, t_s=self.ctx.clock.now(), wall=time.time()))
@@ -95,8 +94,11 @@ class SlowConsumer(Service):
 
     async def run(self) -> None:
         pub = self.ctx.publisher(REPORT, service=self.ctx.name)
+        states = self.ctx.subscribe(STATE)
+        self.ctx.ready()
+        # After the subscription, on the same session: whoever hears this already reaches it.
         pub.put(Probe(seq=-1, rss_kb=rss_kb(), note="ready"))
-        async for msg in self.ctx.subscribe(STATE):
+        async for msg in states:
             time.sleep(self.params.work_s)  # noqa: ASYNC251 - hogs the loop, on purpose
             pub.put(Probe(seq=int(msg.t_s), wall=time.time(), rss_kb=rss_kb()))
 
@@ -112,12 +114,14 @@ class Adder(Service):
 
         async def add(req: Probe) -> Probe:
             if req.seq < 0:
-                raise QueryFailure("negative", f"seq {req.seq} < 0")
+                raise RefuseQuery("negative", f"seq {req.seq} < 0")
             if req.values:
                 await asyncio.sleep(req.values[0])  # the client asks for a slow answer
             return Probe(seq=req.seq + 1, wall=time.time())
 
-        await self.ctx.queryable(ADD).serve(add, concurrency=8)
+        queries = self.ctx.queryable(ADD)
+        self.ctx.ready()
+        await queries.serve(add, concurrency=8)
 
 
 class Crasher(Service):
@@ -127,6 +131,7 @@ class Crasher(Service):
     writes = (REPORT,)
 
     async def run(self) -> None:
+        self.ctx.ready()
         await asyncio.sleep(0.5)
         raise RuntimeError("crashing on purpose")
 
@@ -139,6 +144,7 @@ class Flooder(Service):
 
     async def run(self) -> None:
         pub = self.ctx.publisher(FLOOD)
+        self.ctx.ready()
         seq = 0
         while True:
             pub.put(Probe(seq=seq))

@@ -1,0 +1,230 @@
+"""What `auv run` hears of a mission, and the report (design 4.3) made from it.
+
+A bus client beside the services: it keeps the trajectory (1 Hz, from dive to surfacing), the
+frontseat's events, the detection, every path sent to the follower, and the coverage of the
+survey area by every sounding; at the end it writes the mission report.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+from dataclasses import dataclass, field
+
+from runtime.bus import Bus
+from runtime.mission.configure import PRESENCE
+from runtime.mission.coverage import CoverageGrid
+from schemas.detection import DetectionReport
+from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
+from schemas.mission import MissionStatus
+from schemas.nav import NavState
+from schemas.planning import FollowPath
+from schemas.report import (
+    Coverage,
+    FlownLimits,
+    Following,
+    Handover,
+    MissionReport,
+    PlanEntry,
+    ReportGap,
+    ReportTarget,
+    Timings,
+)
+from schemas.scenario import Scenario
+from schemas.timeline import TimelineEntry
+from schemas.topics import (
+    DETECTION,
+    FOLLOW_PATH,
+    FRONTSEAT_EVENT,
+    FRONTSEAT_STATUS,
+    MISSION_STATUS,
+    MULTIBEAM,
+    NAV,
+    PATH_PROGRESS,
+    Policy,
+)
+
+TRAJECTORY_PERIOD_S = 1.0  # mission time between trajectory rows
+FOLLOWING_SETTLE_M = 30.0  # cross-track counts from this far along each path
+
+
+
+@dataclass
+class Flown:
+    """Extremes of the navigation, over every sample heard."""
+
+    max_vertical_speed: float = 0.0
+    min_altitude: float | None = None
+    max_depth: float = 0.0
+
+    def add(self, nav: NavState) -> None:
+        self.max_vertical_speed = max(self.max_vertical_speed, abs(nav.depth_rate_mps))
+        if nav.altitude_m is not None:
+            self.min_altitude = (nav.altitude_m if self.min_altitude is None
+                                 else min(self.min_altitude, nav.altitude_m))
+        self.max_depth = max(self.max_depth, nav.depth_m)
+
+
+@dataclass
+class MissionListener:
+    bus: Bus
+    scenario: Scenario
+    trajectory: list[tuple[float, float, float, float, float | None, float]] = field(
+        default_factory=list)
+    events: list[FrontseatEvent] = field(default_factory=list)
+    paths: list[FollowPath] = field(default_factory=list)
+    detection: DetectionReport | None = None
+    status: FrontseatStatus | None = None
+    mission: MissionStatus | None = None
+    nav: NavState | None = None
+    flown: Flown = field(default_factory=Flown)
+    pings: int = 0
+    cross_track: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        ins = self.scenario.inspection
+        area = self.scenario.survey.area
+        self.coverage = CoverageGrid(area, ins.gap_cell, ins.min_soundings)
+        self.survey_coverage = CoverageGrid(area, ins.gap_cell, ins.min_soundings)
+        self.survey_end_s: float | None = None
+        self._last_row_t = -math.inf
+
+    async def run(self) -> None:
+        """Listen until cancelled."""
+        subs = {
+            # Every navigation sample, not the newest: the trajectory is at 1 Hz without gaps.
+            "nav": self.bus.subscribe(NAV, policy=Policy.LOSSLESS, capacity=4096),
+            "pings": self.bus.subscribe(MULTIBEAM),
+            "events": self.bus.subscribe(FRONTSEAT_EVENT),
+            "status": self.bus.subscribe(FRONTSEAT_STATUS),
+            "detection": self.bus.subscribe(DETECTION),
+            "paths": self.bus.subscribe(FOLLOW_PATH),
+            "mission": self.bus.subscribe(MISSION_STATUS),
+            "progress": self.bus.subscribe(PATH_PROGRESS),
+        }
+        # Announced once subscribed: the frontseat dives only after this.
+        self.presence = self.bus.declare_presence(PRESENCE)
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(subs["nav"].feed(self._on_nav))
+            tg.create_task(subs["pings"].feed(self._on_ping))
+            tg.create_task(subs["events"].feed(self._on_event))
+            tg.create_task(subs["status"].feed(lambda m: setattr(self, "status", m)))
+            tg.create_task(subs["detection"].feed(lambda m: setattr(self, "detection", m)))
+            tg.create_task(subs["paths"].feed(self.paths.append))
+            tg.create_task(subs["mission"].feed(lambda m: setattr(self, "mission", m)))
+            tg.create_task(subs["progress"].feed(self._on_progress))
+
+    def _on_nav(self, nav: NavState) -> None:
+        self.nav = nav
+        self.flown.add(nav)
+        if nav.t_s >= self._last_row_t + TRAJECTORY_PERIOD_S - 1e-6:
+            self._last_row_t = nav.t_s
+            self._row(nav)
+
+    def _row(self, nav: NavState) -> None:
+        self.trajectory.append((round(nav.t_s, 2), round(nav.north_m, 2), round(nav.east_m, 2),
+                                round(nav.depth_m, 2),
+                                None if nav.altitude_m is None else round(nav.altitude_m, 2),
+                                round(math.degrees(nav.heading_rad) % 360.0, 1)))
+
+    def _on_progress(self, pr) -> None:
+        # Settled following only: the first stretch of a path is the vehicle joining it.
+        if pr.path_id is not None and pr.along_m > FOLLOWING_SETTLE_M:
+            self.cross_track.append(pr.cross_track_m)
+
+    def _on_ping(self, ping) -> None:
+        self.pings += 1
+        self.coverage.add(ping.soundings)
+        if self.survey_end_s is None or ping.t_s <= self.survey_end_s:
+            self.survey_coverage.add(ping.soundings)
+
+    def _on_event(self, ev: FrontseatEvent) -> None:
+        self.events.append(ev)
+        if ev.kind == "survey_done":
+            self.survey_end_s = ev.t_s
+
+    # -- the report -------------------------------------------------------------------------
+
+    def _first(self, kind: str, after: float = -math.inf) -> FrontseatEvent | None:
+        return next((e for e in self.events if e.kind == kind and e.t_s >= after), None)
+
+    def timeline(self) -> list[TimelineEntry]:
+        entries = [TimelineEntry(t=0.0, mode=Mode.DIVE, reason="mission start")]
+        for e in self.events:
+            if e.previous_mode is not None and e.mode is not entries[-1].mode:
+                entries.append(TimelineEntry(t=round(e.t_s, 3), mode=e.mode, reason=e.reason))
+        return entries
+
+    def outcome(self) -> tuple[str, str]:
+        """(result, reason): how the mission ended, in the report's words."""
+        done = self._first("mission_done")
+        timeout = self._first("mission_timeout")
+        ended = (self.status is not None and self.status.mode is Mode.ENDED) or any(
+            e.mode is Mode.ENDED for e in self.events)
+        summary = self.mission.detail if self.mission else ""
+        if done is not None and ended:
+            return "completed", (f"the backseat finished its mission at t = {done.t_s:.0f} s "
+                                 f"({done.reason}) and the vehicle surfaced")
+        if timeout is not None and timeout.previous_mode is Mode.LOITER:
+            lost = [e for e in self.events if e.kind in ("deadline_missed", "setpoint_timeout")]
+            why = lost[-1].reason if lost else "the backseat was not in control"
+            return "loiter_timeout", (f"the frontseat was loitering ({why}) when the mission "
+                                      f"timer ran out at t = {timeout.t_s:.0f} s")
+        if timeout is not None:
+            return "aborted", (f"the mission timer ran out at t = {timeout.t_s:.0f} s before the "
+                               f"backseat was done {summary}".strip())
+        where = f" at t = {self.nav.t_s:.0f} s in {self.status.mode.value}" if (
+            self.nav and self.status) else ""
+        return "aborted", f"the run was stopped before the vehicle was back on the surface{where}"
+
+    def report(self, *, wall_s: float, speed: float,
+               timeline: list[TimelineEntry] | None = None,
+               trajectory: list | None = None) -> MissionReport:
+        if self.nav is not None and (not self.trajectory or self.trajectory[-1][0] < self.nav.t_s):
+            self._row(self.nav)
+        result, reason = self.outcome()
+        fs = self.scenario.frontseat
+        survey_done = self._first("survey_done")
+        survey_end = survey_done.t_s if survey_done else None
+        granted = self._first("control_granted", after=survey_end or 0.0) if survey_end else None
+        first_sp = granted.t_s if granted else None
+        missed = self._first("deadline_missed") is not None
+        handover = Handover(
+            survey_end_t=survey_end, first_setpoint_t=first_sp, deadline=fs.handover_deadline,
+            met=bool(first_sp is not None and survey_end is not None and not missed
+                     and first_sp - survey_end <= fs.handover_deadline))
+        det = self.detection
+        targets = [ReportTarget(id=t.id, center=t.center_m, size=t.size_m,
+                                yaw=round(math.degrees(t.yaw_rad) % 180.0, 2),
+                                top_depth=t.top_depth_m, points=t.points)
+                   for t in (det.targets if det else [])]
+        gaps = [ReportGap(id=g.id, polygon=g.polygon_m, area=g.area_m2)
+                for g in (det.gaps if det else [])]
+        plan = [PlanEntry(kind="transit" if p.kind == "hold" else p.kind,
+                          target_or_gap_id=p.ref_id, planning_s=round(p.planning_s, 4),
+                          length_m=round(p.path.length_m, 2),
+                          path=[tuple(round(float(v), 2) for v in pt) for pt in p.path.points])
+                for p in self.paths]
+        planning = [p.planning_s for p in self.paths if p.planning_s > 0]
+        final = self.coverage.percent()
+        return MissionReport(
+            scenario=self.scenario.name, result=result, reason=reason, handover=handover,
+            targets=targets, gaps=gaps, plan=plan,
+            trajectory=trajectory if trajectory else self.trajectory,
+            coverage=Coverage(survey_pct=round(self.survey_coverage.percent(), 3),
+                              final_pct=round(final, 3)),
+            limits=FlownLimits(max_vertical_speed=round(self.flown.max_vertical_speed, 4),
+                          min_altitude=None if self.flown.min_altitude is None
+                          else round(self.flown.min_altitude, 3),
+                          max_depth=round(self.flown.max_depth, 3)),
+            timings=Timings(detect_s=det.detect_s if det else None,
+                            first_plan_s=planning[0] if planning else None,
+                            total_plan_s=round(sum(planning), 4) if planning else None,
+                            wall_s=round(wall_s, 2), speed=speed),
+            timeline=timeline or self.timeline(),
+            following=Following(
+                cross_track_rms_m=round(math.sqrt(sum(c * c for c in self.cross_track)
+                                                  / len(self.cross_track)), 3),
+                cross_track_max_m=round(max(abs(c) for c in self.cross_track), 3),
+                samples=len(self.cross_track)) if self.cross_track else None,
+        )

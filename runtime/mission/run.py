@@ -1,0 +1,229 @@
+"""`auv run`: fly one whole simulated mission, every part its own process, and report on it.
+
+The launcher opens the router and starts the frontseat and every backseat service from
+`launch/default.yaml`, each given the scenario's settings; a recorder in this process hears
+the mission; the terminal shows its progress; at the end come a summary, the report (design
+4.3) and the map. The services' own logs go to a log file beside the report; their warnings
+and errors also reach the terminal.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import IO, Any
+
+import structlog
+
+from runtime import security
+from runtime.bus import Bus, BusConfig, BusError
+from runtime.files import write_atomically
+from runtime.launch import Supervisor, attach_hint, local_connect
+from runtime.mission.configure import configure_services, mission_setup, with_recorder
+from runtime.mission.listener import MissionListener
+from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
+from schemas.files import load_json, load_yaml
+from schemas.launch import LaunchFile
+from schemas.report import MissionReport
+from schemas.scenario import Scenario
+from schemas.security import TlsFiles
+from schemas.timeline import Timeline
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SCENARIO = Path("scenarios") / "paper-wreck.yaml"
+DEFAULT_LAUNCH = Path("launch") / "default.yaml"
+PROGRESS_PERIOD_S = 1.0  # wall
+PLAIN_PROGRESS_EVERY_S = 10.0  # wall, when the terminal cannot redraw a line
+
+
+def find(path: Path) -> Path:
+    """A relative path from here, else from the project's own tree."""
+    return path if path.is_absolute() or path.exists() else ROOT / path
+
+
+class Progress:
+    """One line of mission progress: redrawn in place on a terminal, else now and then."""
+
+    def __init__(self, out: IO[str]) -> None:
+        self.out = out
+        self.tty = out.isatty()
+        self._last_plain = -math.inf
+        self._last_key: tuple | None = None
+
+    def show(self, rec: MissionListener) -> None:
+        st, ms = rec.status, rec.mission
+        t = rec.nav.t_s if rec.nav else 0.0
+        mode = st.mode.value if st else "-"
+        phase = ms.phase.value if ms else "-"
+        subs = f"{ms.subareas_done}/{ms.subareas_total}" if ms else "-/-"
+        line = (f"t {t:7.0f} s  {mode:8s}  {phase:10s}  subareas {subs:5s}  "
+                f"coverage {rec.coverage.percent():5.1f}%  pings {rec.pings}")
+        key = (mode, phase, subs)
+        now = time.monotonic()
+        if self.tty:
+            self.out.write("\r" + line + "\x1b[K")
+            self.out.flush()
+        elif key != self._last_key or now - self._last_plain >= PLAIN_PROGRESS_EVERY_S:
+            self.out.write(line + "\n")
+            self.out.flush()
+            self._last_plain = now
+        self._last_key = key
+
+    def done(self) -> None:
+        if self.tty:
+            self.out.write("\n")
+
+
+def summary(report: MissionReport) -> str:
+    h, c, lim, tm = report.handover, report.coverage, report.limits, report.timings
+    response = (f"{h.first_setpoint_t - h.survey_end_t:.1f} s"
+                if h.first_setpoint_t is not None and h.survey_end_t is not None else "none")
+    lines = [
+        f"mission {report.scenario}: {report.result} - {report.reason}",
+        f"  handover: first setpoint {response} after the survey (deadline {h.deadline:g} s, "
+        f"{'met' if h.met else 'MISSED'})",
+        f"  found: {len(report.targets)} target(s), {len(report.gaps)} gap(s)",
+    ]
+    for t in report.targets:
+        lines.append(f"    target {t.id}: centre [{t.center[0]:.1f}, {t.center[1]:.1f}], "
+                     f"{t.size[0]:.1f} x {t.size[1]:.1f} x {t.size[2]:.1f} m, yaw {t.yaw:.0f} deg, "
+                     f"top {t.top_depth:.1f} m")
+    kinds = [p.kind for p in report.plan]
+    lines += [
+        f"  planned: {kinds.count('inspect')} inspection pass(es), {kinds.count('fill')} fill "
+        f"lane(s), {kinds.count('transit')} transit(s)",
+        f"  coverage: {c.survey_pct:.1f}% after the survey, {c.final_pct:.1f}% at the end",
+        f"  flown: max |vertical speed| {lim.max_vertical_speed:.3f} m/s, min altitude "
+        f"{lim.min_altitude if lim.min_altitude is not None else float('nan'):.2f} m, "
+        f"max depth {lim.max_depth:.1f} m",
+        f"  time: {report.trajectory[-1][0] if report.trajectory else 0:.0f} s of mission in "
+        f"{tm.wall_s:.0f} s wall (speed {tm.speed:g}); detection "
+        f"{tm.detect_s if tm.detect_s is not None else float('nan'):.2f} s, planning "
+        f"{tm.total_plan_s if tm.total_plan_s is not None else 0:.2f} s",
+    ]
+    return "\n".join(lines)
+
+
+async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
+                      report_file: Path | None,
+                      plot_file: Path | None, log_file: Path | None,
+                      record_file: Path | None = None, tls: TlsFiles | None = None,
+                      launch_file: Path = DEFAULT_LAUNCH,
+                      out: IO[str] = sys.stdout) -> int:
+    log = structlog.get_logger("run")
+    scenario_file = find(scenario_file)
+    scenario = load_yaml(Scenario, scenario_file)
+    launch = load_yaml(LaunchFile, find(launch_file))
+    run_dir = (report_file.parent if report_file else Path("out")).resolve()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    # Take the endpoint first: a second `auv run` on it must not touch the files of the one
+    # that is flying.
+    try:
+        claim = security.Claim(local_connect(listen)[0])
+    except security.SecurityError as exc:
+        out.write(f"auv run: {exc}\n")
+        return EXIT_CONFIG
+    if record_file is not None:
+        launch = with_recorder(launch, record_file)
+    setup = mission_setup(launch, scenario, scenario_file, speed, run_dir)
+    timeline_file = Path(setup.file("timeline"))
+    trajectory_file = Path(setup.file("trajectory"))
+    # A new mission: never resume an old one's checkpoint, nor report its files.
+    for old in (Path(setup.file("checkpoint")), timeline_file, trajectory_file):
+        old.unlink(missing_ok=True)
+    log_file = log_file or run_dir / f"{scenario.name}.log"
+    launch = configure_services(launch, setup)
+    progress = Progress(out)
+
+    def echo_problems(name: str, record: dict[str, Any]) -> None:
+        if record.get("level") in ("warning", "error") or record.get("event") == "output":
+            progress.done()
+            text = {k: v for k, v in record.items() if k not in ("wall", "vehicle")}
+            out.write(f"  [{name}] {text}\n")
+
+    started = time.monotonic()
+    with log_file.open("w") as logs:
+        sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
+                         tls=tls, claim=claim)
+        attach = sup.connect[0]
+        out.write(f"auv run: {scenario.name} at speed {speed:g}; router {', '.join(listen)}; "
+                  f"logs {log_file}\n  {attach_hint(listen)}\n")
+        loop = asyncio.get_running_loop()
+        stopped: list[str] = []
+
+        def on_signal(name: str) -> None:
+            if not stopped:
+                stopped.append(name)
+                sup.finished.set()
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, on_signal, signal.Signals(sig).name)
+        bus: Bus | None = None
+        try:
+            async with asyncio.TaskGroup() as tg:
+                supervising = tg.create_task(sup.run())
+                ready = tg.create_task(sup.router_ready.wait())
+                await asyncio.wait({supervising, ready}, return_when=asyncio.FIRST_COMPLETED)
+                if supervising.done():
+                    ready.cancel()
+                    return supervising.result() or 1
+                # This process is the vehicle's own: it joins as one of its services.
+                assert sup.credentials is not None
+                creds = security.load(sup.credentials)
+                extra = security.client_config(
+                    security.identity(creds, "service", sup.credentials), creds.tls_root_ca)
+                try:
+                    bus = await Bus.open(BusConfig(connect=(attach,), extra=extra),
+                                         launch.vehicle)
+                except BusError as exc:
+                    out.write(f"auv run: cannot join its own router at {attach}: {exc}\n")
+                    sup.finished.set()
+                    await supervising
+                    return EXIT_NO_BUS
+                rec = MissionListener(bus, scenario)
+                recording = tg.create_task(rec.run())
+
+                async def show() -> None:
+                    while True:
+                        progress.show(rec)
+                        await asyncio.sleep(PROGRESS_PERIOD_S)
+
+                showing = tg.create_task(show())
+                await supervising
+                recording.cancel()
+                showing.cancel()
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+            if bus is not None:
+                await bus.close()  # an open session would hold the process at exit
+        progress.show(rec)
+        progress.done()
+    # The frontseat's own files are the vehicle's record; what was heard on the bus serves
+    # when they are missing (a run stopped early). Read once everything has stopped: blocking
+    # the loop here holds nobody up.
+    timeline = (load_json(Timeline, timeline_file).root
+                if timeline_file.exists() else None)  # noqa: ASYNC240
+    trajectory = (json.loads(trajectory_file.read_text())  # noqa: ASYNC240
+                  if trajectory_file.exists() else None)  # noqa: ASYNC240
+    report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,
+                        trajectory=trajectory)
+    if stopped:
+        report = report.model_copy(update={"result": "aborted",
+                                           "reason": f"stopped by {stopped[0]}"})
+    out.write(summary(report) + "\n")
+    if report_file:
+        write_atomically(report_file, report.model_dump_json(indent=1) + "\n")
+        out.write(f"  report: {report_file}\n")
+    if plot_file:
+        from runtime.mission.plot import draw_map
+
+        draw_map(report, scenario, rec.coverage, plot_file)
+        out.write(f"  map: {plot_file}\n")
+    log.info("run_done", result=report.result)
+    return 0 if report.result == "completed" else 1

@@ -1,0 +1,88 @@
+"""Spawned worker processes for a service's CPU-heavy work (detection, planning), so its event
+loop, health and clock go on meanwhile.
+
+Spawned, not forked: the service runs Zenoh's threads, which a fork would copy mid-flight.
+Each worker ignores Ctrl-C (the service shuts the pool down in order), may run at a lower
+priority, is killed by the kernel if the service dies (so no worker outlives it), and is
+warmed up as soon as the pool opens, so the first real job does not pay for imports.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
+
+import structlog
+
+T = TypeVar("T")
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(nice: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        # The service's death (even SIGKILL) kills the worker: a pool must not outlive it.
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() == 1:  # the service died before the line above took effect
+            os._exit(1)
+    if nice:
+        os.nice(nice)
+
+
+class WorkerPool:
+    """`async with WorkerPool(n, warm_up=f) as pool: await pool.run(fn, *args)`.
+
+    `warm_up` runs once in each worker when the pool opens; `await pool.warmed()` waits for
+    it. A warm-up that fails is logged, not raised: the worker still serves.
+    """
+
+    def __init__(self, workers: int = 1, *, warm_up: Callable[[], Any] | None = None,
+                 nice: int = 0, name: str = "workers") -> None:
+        if workers < 1:
+            raise ValueError("a pool has at least one worker")
+        self._workers = workers
+        self._warm_up = warm_up
+        self._nice = nice
+        self._log = structlog.get_logger(name)
+        self._pool: ProcessPoolExecutor | None = None
+        self._warming: list[asyncio.Future] = []
+
+    async def __aenter__(self) -> WorkerPool:
+        self._pool = ProcessPoolExecutor(
+            max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_worker_init, initargs=(self._nice,))
+        if self._warm_up is not None:
+            loop = asyncio.get_running_loop()
+            self._warming = [loop.run_in_executor(self._pool, self._warm_up)
+                             for _ in range(self._workers)]
+            for fut in self._warming:
+                fut.add_done_callback(self._warmed_one)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        for fut in self._warming:
+            fut.cancel()
+        assert self._pool is not None
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def _warmed_one(self, fut: asyncio.Future) -> None:
+        if not fut.cancelled() and fut.exception() is not None:
+            self._log.warning("warm_up_failed", error=repr(fut.exception()))
+
+    async def warmed(self) -> None:
+        """Return once every worker has run its warm-up (or failed it)."""
+        await asyncio.gather(*self._warming, return_exceptions=True)
+
+    async def run(self, fn: Callable[..., T], *args: Any) -> T:
+        """`fn(*args)` in a worker; `fn` and its arguments must be picklable."""
+        assert self._pool is not None, "use the pool inside `async with`"
+        return await asyncio.get_running_loop().run_in_executor(self._pool, fn, *args)

@@ -1,0 +1,528 @@
+"""The mission handler's decisions, with no bus: fed what the handler hears and the time,
+it returns what to do (paths for the follower, frontseat commands, plan queries, saves).
+
+From the handover to "mission done": hold control with a straight path, make the subareas
+from the detection, plan the way to each line (one query at a time, retried once, else the
+subarea is skipped), keep enough path queued ahead of the vehicle for the query in flight,
+take control back from the frontseat's idle circle, and say when every subarea is flown.
+The service around it only subscribes, publishes, queries and saves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import structlog
+
+from schemas.bathymetry import BathymetryModel
+from schemas.detection import DetectionReport
+from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, Mode
+from schemas.mission import MissionCheckpoint, MissionStatus, Phase, SubareaState
+from schemas.nav import NavState
+from schemas.planning import (
+    FollowPath,
+    Obstacle,
+    PathProgress,
+    PlanReply,
+    PlanRequest,
+    Pose,
+    Route,
+    VehicleLimits,
+)
+from services.mission_handler.ordering import order
+from services.mission_handler.params import HandlerParams
+from services.mission_handler.subareas import densify, line_heading, subareas
+
+PLAN_OVERHEAD_S = 1.5  # wall, on top of a query's budget: smoothing, workers, messages
+HOLD_SLACK_S = 20.0  # mission: a hold longer than needed by this much is cut
+MIN_HOLD_M = 20.0
+BATHYMETRY_WAIT_S = 1.0  # wall: published just before the report, on another key
+KEEP_AHEAD_WAIT_S = 0.5  # wall, between looks at the path ahead while detection runs
+LOST_CONTROL = ("deadline_missed", "setpoint_timeout")
+# Asking the planner again cannot help with these.
+FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
+
+
+# -- what the core is told ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Now:
+    """The moment of an input: mission time, the clock's speed (mission s per wall s), the
+    newest navigation and frontseat status heard, and a wall reading (s)."""
+
+    t_s: float
+    speed: float = 1.0
+    nav: NavState | None = None
+    frontseat: FrontseatStatus | None = None
+    wall_s: float = 0.0
+
+
+# -- what the core asks for -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SendPath:
+    message: FollowPath
+
+
+@dataclass(frozen=True)
+class SendCommand:
+    message: FrontseatCommand
+
+
+@dataclass(frozen=True)
+class AskPlanner:
+    request: PlanRequest
+
+
+@dataclass(frozen=True)
+class SaveCheckpoint:
+    state: MissionCheckpoint
+
+
+Action = SendPath | SendCommand | AskPlanner | SaveCheckpoint
+
+
+@dataclass(frozen=True)
+class SentPath:
+    """A path handed to the follower, as the handler remembers it."""
+
+    path_id: str
+    length_m: float
+    kind: str
+
+
+@dataclass
+class Job:
+    """The subarea whose paths are being planned: which line, which attempt."""
+
+    sub: SubareaState
+    line: int = 0
+    attempt: int = 1
+    path_ids: list[str] = field(default_factory=list)
+    reason: str = ""
+    asked: str | None = None  # the request in flight
+
+
+class MissionCore:
+    """Feed it with the `on_*` methods; each returns the actions to carry out, in order."""
+
+    def __init__(self, params: HandlerParams, state: MissionCheckpoint | None = None,
+                 log: Any = None) -> None:
+        self.params = params
+        self.spec = params.mission
+        self.state = state or MissionCheckpoint()
+        self.log = log or structlog.get_logger("mission")
+        self.phase = Phase.DONE if self.state.mission_done else Phase.WAITING
+        self.planning: str | None = None  # the subarea whose paths are being planned
+        self.tail: Pose | None = None  # where the last path sent to the follower ends
+        self.sent: list[SentPath] = []
+        self.last_points: np.ndarray | None = None  # of the last path sent
+        self.progress_id: str | None = None
+        self.progress_along = 0.0
+        self.done_paths: set[str] = set()
+        self.lost = False  # the frontseat fell back to its idle circle...
+        self.lost_at_s: float | None = None  # ...at this mission time
+        self.resuming = self.state.handover_t_s is not None and not self.state.mission_done
+        self.holding = False  # the handover's first hold is sent
+        self.report: DetectionReport | None = self.state.detection
+        self.bathymetry: BathymetryModel | None = None
+        self.report_wall_s: float | None = None
+        self.job: Job | None = None
+        self.seq = 0
+        self._last_planning_s = 0.0
+        self._waited_from = math.inf  # wall s: since when the detection is waited for
+        self._out: list[Action] = []
+        if self.resuming:
+            self.log.info("resuming", done=sum(s.status == "done" for s in self.state.subareas))
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def on_event(self, ev: FrontseatEvent, now: Now) -> list[Action]:
+        if ev.kind == "handover" and self.state.handover_t_s is None:
+            self.log.info("handover", t_s=ev.t_s, deadline_s=ev.deadline_s)
+            self.state.handover_t_s = ev.t_s
+            self._save()
+            self.phase = Phase.HANDOVER
+        elif ev.kind in LOST_CONTROL and self.state.handover_t_s is not None:
+            self.log.warning("control_lost", kind=ev.kind, t_s=ev.t_s)
+            self.lost = True
+            self.lost_at_s = ev.t_s
+        return self._advance(now)
+
+    def on_detection(self, report: DetectionReport, now: Now) -> list[Action]:
+        if self.report is None:
+            self.report = report
+            self.report_wall_s = now.wall_s
+            self.log.info("detection_received", targets=len(report.targets),
+                          gaps=len(report.gaps), detect_s=report.detect_s)
+        return self._advance(now)
+
+    def on_bathymetry(self, model: BathymetryModel, now: Now) -> list[Action]:
+        self.bathymetry = model
+        return self._advance(now)
+
+    def on_progress(self, pr: PathProgress, now: Now) -> list[Action]:
+        self.progress_id, self.progress_along = pr.path_id, pr.along_m
+        new = set(pr.done) - self.done_paths
+        if new:
+            self.done_paths |= new
+            self._mark_done()
+        return self._advance(now)
+
+    def on_plan_reply(self, reply: PlanReply, now: Now) -> list[Action]:
+        job = self.job
+        if job is None or reply.request_id != job.asked:
+            return self._advance(now)  # an answer to a question no longer asked
+        job.asked = None
+        sub = job.sub
+        self._last_planning_s = reply.planning_s
+        self.log.info("plan_ok", label=sub.label, stage=reply.stage,
+                      length_m=round(reply.length_m, 1), planning_s=round(reply.planning_s, 3))
+        if self.lost:
+            # Taken back: this subarea is planned again from where the vehicle is.
+            self.job = None
+            return self._advance(now)
+        transit = reply.path.model_copy(update={"path_id": self._next_id(sub.label, "transit")})
+        self._send_line(job, transit, now)
+        return self._advance(now)
+
+    def on_plan_failed(self, request_id: str, reason: str, detail: str,
+                       now: Now) -> list[Action]:
+        job = self.job
+        if job is None or request_id != job.asked:
+            return self._advance(now)
+        job.asked = None
+        job.reason = f"planner: {reason}: {detail}"[:500]
+        self.log.warning("plan_failed", label=job.sub.label, attempt=job.attempt,
+                         reason=reason, detail=detail[:200])
+        if reason in FINAL_PLAN_FAILURES or job.attempt >= 2:
+            self._skip(job)
+        else:
+            job.attempt += 1
+        return self._advance(now)
+
+    def on_tick(self, now: Now) -> list[Action]:
+        """Now and then (the service: ten times a wall second): for what waits on time or on
+        navigation."""
+        return self._advance(now)
+
+    # -- what the mission does next -----------------------------------------------------------
+
+    def _advance(self, now: Now) -> list[Action]:
+        self._step(now)
+        out, self._out = self._out, []
+        return out
+
+    def _step(self, now: Now) -> None:
+        state = self.state
+        if state.mission_done or state.handover_t_s is None:
+            return
+        if self.resuming:
+            if now.nav is None:
+                return
+            self.resuming = False
+            self._take_back("restarted", now)
+            self._waited_from = now.wall_s
+        elif not self.holding and self.tail is None:
+            if now.nav is None:
+                return
+            nav = now.nav
+            self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m,
+                             depth_m=self.spec.survey.depth, heading_rad=nav.heading_rad)
+            self._hold(self.params.first_plan_s * now.speed, now, mode="replace")
+            self._waited_from = now.wall_s
+        self.holding = True
+        if not state.subareas and state.detection is None:
+            if not self._make_subareas(now):
+                # Control is held while the detector works: the path ahead is kept as long as
+                # a query needs, looked at every half wall second of the wait.
+                if self.report is None and now.wall_s - self._waited_from >= KEEP_AHEAD_WAIT_S:
+                    self._keep_ahead(now)
+                    self._waited_from = now.wall_s
+                return
+        if self.phase in (Phase.WAITING, Phase.HANDOVER):
+            self.phase = Phase.PLANNING
+        while True:
+            if self.job is not None and self.job.asked is not None:
+                return  # waiting for the planner
+            if self.lost and self.job is None:
+                if now.nav is None:
+                    return
+                self._take_back("the frontseat took control", now)
+                continue
+            if self.job is None:
+                pending = [s for s in state.subareas if s.status == "pending"]
+                if not pending:
+                    break
+                self._start(pending[0])
+            self._plan_next(now)
+        if any(s.status == "planned" for s in state.subareas):
+            return  # all planned: wait until they are flown
+        self._mission_done(now)
+
+    def _make_subareas(self, now: Now) -> bool:
+        report = self.report
+        if report is None:
+            return False
+        if self.bathymetry is None and now.wall_s - (self.report_wall_s or now.wall_s) \
+                < BATHYMETRY_WAIT_S:
+            return False
+        self.state.detection = report
+        found = subareas(report.targets, report.gaps, self.spec, self.bathymetry)
+        here = self.tail
+        start = (here.north_m, here.east_m, here.depth_m) if here else found[0].entry if found \
+            else (0.0, 0.0, 0.0)
+        tour = order(start, found, climb_slope=self.limits().max_vertical_speed_mps
+                     / self.spec.vehicle.speed)
+        self.state.subareas = [
+            SubareaState(label=s.label, kind=s.kind, ref_id=s.ref_id, lines=list(s.lines))
+            for s in tour]
+        self.log.info("subareas", order=[s.label for s in tour])
+        self._save()
+        return True
+
+    def _start(self, sub: SubareaState) -> None:
+        self.job = Job(sub)
+        self.planning = sub.label
+        self.phase = Phase.INSPECTING if sub.kind == "inspect" else Phase.FILLING
+
+    def _plan_next(self, now: Now) -> None:
+        """Ask for the way to the job's next line, or send it at once when the vehicle's path
+        already ends there; finish the job after its last line."""
+        job = self.job
+        assert job is not None
+        sub = job.sub
+        while job.line < len(sub.lines):
+            a, b = sub.lines[job.line]
+            goal = Pose(north_m=a[0], east_m=a[1], depth_m=a[2],
+                        heading_rad=line_heading((a, b)))
+            self._keep_ahead(now)
+            start = self.tail
+            assert start is not None
+            if math.dist((start.north_m, start.east_m, start.depth_m), a) < 1.0:
+                if self.lost:
+                    self.job = None  # taken back: planned again from where the vehicle is
+                    return
+                self._send_line(job, None, now)
+                continue
+            request = PlanRequest(
+                request_id=self._next_id(sub.label, f"q{job.line}.{job.attempt}"), start=start,
+                goal=goal, limits=self.limits(), budget_s=self.params.plan_budget_s * job.attempt,
+                seed=self.seq, bathymetry=self.bathymetry, obstacles=self.obstacles())
+            job.asked = request.request_id
+            self._out.append(AskPlanner(request))
+            return
+        sub.status = "planned"
+        sub.path_ids = job.path_ids
+        self.job = None
+        self.planning = None
+        self._save()
+        self._mark_done()
+
+    def _send_line(self, job: Job, transit: Route | None, now: Now) -> None:
+        sub = job.sub
+        a, b = sub.lines[job.line]
+        if transit is not None:
+            job.path_ids.append(self._send(transit, "transit", sub, now))
+        line = Route(path_id=self._next_id(sub.label, "line"), points=densify(a, b),
+                     speed_mps=self.spec.vehicle.speed)
+        job.path_ids.append(self._send(line, sub.kind, sub, now))
+        job.line += 1
+        job.attempt = 1
+
+    def _skip(self, job: Job) -> None:
+        sub = job.sub
+        sub.status, sub.reason = "skipped", job.reason
+        self.job = None
+        self.planning = None
+        self._save()
+        # Lines already sent stay queued: they are flyable, and the tail is theirs.
+        self.log.warning("subarea_skipped", label=sub.label, reason=sub.reason,
+                         lines_sent=job.line)
+
+    def _mission_done(self, now: Now) -> None:
+        self._out.append(SendCommand(FrontseatCommand(t_s=now.t_s, kind="mission_done",
+                                                      reason=self.summary())))
+        self.state.mission_done = True
+        self._save()
+        self.phase = Phase.DONE
+        self.planning = None
+        self.log.info("mission_done", summary=self.summary())
+
+    # -- keeping control ------------------------------------------------------------------------
+
+    def _send(self, path: Route, kind: str, sub: SubareaState | None, now: Now,
+              mode: str = "append") -> str:
+        planning_s = self._last_planning_s if kind == "transit" else 0.0
+        self._out.append(SendPath(FollowPath(
+            t_s=now.t_s, path=path, mode=mode, label=sub.label if sub else "hold", kind=kind,
+            ref_id=sub.ref_id if sub else None, planning_s=planning_s)))
+        if mode == "replace":
+            self.sent.clear()
+        self.sent.append(SentPath(path.path_id, path.length_m, kind))
+        self.last_points = path.points
+        end, prev = path.points[-1], path.points[-2]
+        self.tail = Pose(north_m=float(end[0]), east_m=float(end[1]), depth_m=float(end[2]),
+                         heading_rad=math.atan2(end[1] - prev[1], end[0] - prev[0]) % (2 * math.pi))
+        self._last_planning_s = 0.0
+        return path.path_id
+
+    def queued_ahead_s(self) -> float:
+        """Mission seconds of path the follower has before it runs dry."""
+        ids = [s.path_id for s in self.sent]
+        if self.progress_id in ids:
+            i = ids.index(self.progress_id)
+            metres = (self.sent[i].length_m - self.progress_along
+                      + sum(s.length_m for s in self.sent[i + 1:]))
+        else:
+            metres = sum(s.length_m for s in self.sent if s.path_id not in self.done_paths)
+        return metres / self.spec.vehicle.speed
+
+    def planning_mission_s(self, speed: float) -> float:
+        """Mission seconds one query may take: its budget, the smoothing and the messages,
+        at the clock's speed (planning is wall time, the vehicle flies in mission time)."""
+        return (self.params.plan_budget_s + PLAN_OVERHEAD_S) * speed
+
+    def _keep_ahead(self, now: Now) -> None:
+        """Before a query, make the path queued ahead of the vehicle last about as long as
+        the query may take: extend the tail straight on when it is shorter, and when the
+        vehicle is on a hold path that runs on far longer, cut it there, so the plan starts
+        where the vehicle will be when it comes and not at the far end of the hold."""
+        if self.tail is None:
+            return
+        need_s = self.planning_mission_s(now.speed)
+        ahead_s = self.queued_ahead_s()
+        if ahead_s < need_s:
+            self._hold(need_s - ahead_s, now)
+            return
+        last = self.sent[-1]
+        on_it = self.progress_id == last.path_id
+        if last.kind == "hold" and on_it and ahead_s > need_s + HOLD_SLACK_S:
+            along = self.progress_along
+            points = self.last_points
+            assert points is not None
+            keep = np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1).cumsum()
+            cut = int(np.searchsorted(keep, along + need_s * self.spec.vehicle.speed)) + 1
+            first = int(np.searchsorted(keep, max(along - 2.0, 0.0)))
+            if cut - first >= 2:
+                short = Route(path_id=self._next_id("hold", "line"),
+                              points=points[first:cut + 1], speed_mps=self.spec.vehicle.speed)
+                self._send(short, "hold", None, now, mode="replace")
+                self.log.info("hold_cut", length_m=round(short.length_m, 1),
+                              was_m=round(last.length_m, 1))
+
+    def _hold(self, mission_s: float, now: Now, mode: str = "append") -> None:
+        """A straight path on from the tail, at its depth, `mission_s` long (20 m at least)."""
+        t = self.tail
+        assert t is not None
+        length = max(self.spec.vehicle.speed * mission_s, MIN_HOLD_M)
+        a = (t.north_m, t.east_m, t.depth_m)
+        b = (t.north_m + length * math.cos(t.heading_rad),
+             t.east_m + length * math.sin(t.heading_rad), t.depth_m)
+        path = Route(path_id=self._next_id("hold", "line"), points=densify(a, b, 2.0),
+                     speed_mps=self.spec.vehicle.speed)
+        self._send(path, "hold", None, now, mode=mode)
+        self.log.info("hold", length_m=round(length, 1), mode=mode)
+
+    def _take_back(self, why: str, now: Now) -> None:
+        """After the frontseat took control (or a restart): plan on from the vehicle."""
+        self.lost = False
+        nav = now.nav
+        assert nav is not None
+        for s in self.state.subareas:
+            if s.status == "planned" and not self._flown(s):
+                s.status = "pending"  # its paths are about to be replaced
+        self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m, depth_m=nav.depth_m,
+                         heading_rad=nav.heading_rad)
+        self._hold(self.planning_mission_s(now.speed), now, mode="replace")
+        # The frontseat says the event before its status: only a status newer than the loss
+        # can say that control is already back.
+        fs = now.frontseat
+        in_control = (fs is not None and fs.mode is Mode.BACKSEAT
+                      and (self.lost_at_s is None or fs.t_s > self.lost_at_s))
+        if not in_control:
+            self._out.append(SendCommand(FrontseatCommand(t_s=now.t_s, kind="request_control",
+                                                          reason=why)))
+        self.log.info("control_requested", reason=why)
+        self._save()
+
+    # -- what the handler tells -----------------------------------------------------------------
+
+    def status(self, t_s: float, detail: str = "") -> MissionStatus:
+        subs = self.state.subareas
+        flying = self.flying()
+        phase = self.phase
+        if phase in (Phase.PLANNING, Phase.INSPECTING, Phase.FILLING):
+            # The phase is what the vehicle is doing; planning runs ahead of it.
+            phase = (Phase.PLANNING if flying is None else
+                     Phase.INSPECTING if flying.kind == "inspect" else Phase.FILLING)
+        return MissionStatus(
+            t_s=t_s, phase=phase, subareas_total=len(subs),
+            subareas_done=sum(s.status == "done" for s in subs),
+            subareas_skipped=sum(s.status == "skipped" for s in subs),
+            current=flying.label if flying else None, planning=self.planning,
+            detail=detail[:500])
+
+    def flying(self) -> SubareaState | None:
+        """The subarea whose path the follower is on (None: a hold path, or nothing yet)."""
+        if self.progress_id is None:
+            return None
+        label = self.progress_id.partition("/")[0]  # path ids are label/what/seq
+        return next((s for s in self.state.subareas if s.label == label), None)
+
+    def summary(self) -> str:
+        subs = self.state.subareas
+        done = sum(s.status == "done" for s in subs)
+        skipped = [f"{s.label} ({s.reason})" for s in subs if s.status == "skipped"]
+        text = f"{done} of {len(subs)} subareas done"
+        return text + (f"; skipped: {', '.join(skipped)}" if skipped else "")
+
+    def limits(self) -> VehicleLimits:
+        """What the planner is asked to keep: the vehicle's, with room for tracking."""
+        v, p = self.spec.vehicle, self.params
+        return VehicleLimits(speed_mps=v.speed,
+                             min_turn_radius_m=v.min_turn_radius * p.turn_radius_factor,
+                             max_vertical_speed_mps=v.max_vertical_speed * p.vertical_speed_factor,
+                             min_altitude_m=v.min_altitude, max_depth_m=v.max_depth)
+
+    def obstacles(self) -> list[Obstacle]:
+        """Every target found, as a box inflated by the margin, from its top to its foot."""
+        report = self.state.detection
+        if report is None:
+            return []
+        out = []
+        m = self.params.obstacle_margin_m
+        for t in report.targets:
+            foot = (float(self.bathymetry.depth_at(*t.center_m)) if self.bathymetry
+                    else t.top_depth_m + t.size_m[2])
+            out.append(Obstacle(center_m=t.center_m, size_m=(t.size_m[0] + 2 * m,
+                                t.size_m[1] + 2 * m), yaw_rad=t.yaw_rad,
+                                top_depth_m=t.top_depth_m - m, bottom_depth_m=foot + 1.0))
+        return out
+
+    # -- bookkeeping ----------------------------------------------------------------------------
+
+    def _flown(self, s: SubareaState) -> bool:
+        return bool(s.path_ids) and s.path_ids[-1] in self.done_paths
+
+    def _mark_done(self) -> None:
+        changed = False
+        for s in self.state.subareas:
+            if s.status == "planned" and self._flown(s):
+                s.status = "done"
+                changed = True
+                self.log.info("subarea_done", label=s.label)
+        if changed:
+            self._save()
+
+    def _next_id(self, label: str, what: str) -> str:
+        self.seq += 1
+        return f"{label}/{what}/{self.seq}"
+
+    def _save(self) -> None:
+        self._out.append(SaveCheckpoint(self.state))

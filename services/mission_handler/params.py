@@ -1,0 +1,22 @@
+"""The mission handler's settings, validated from the launch file; read by its core."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from schemas.base import Model
+from schemas.mission import MissionSpec
+
+
+class HandlerParams(Model):
+    mission: MissionSpec = Field(default_factory=MissionSpec)
+    checkpoint: str | None = Field(None, description="progress file; resumed when present")
+    plan_budget_s: float = Field(1.0, gt=0, description="planner budget per query, wall s")
+    plan_timeout_s: float = Field(15.0, gt=0, description="give up on a query after, wall s")
+    first_plan_s: float = Field(
+        3.0, gt=0, description="expected wall time from handover to the first plan: detection "
+        "and one query; the first straight path is that long in mission time")
+    # The planner plans inside the vehicle's limits with room for the follower's tracking.
+    turn_radius_factor: float = Field(1.1, ge=1.0)
+    vertical_speed_factor: float = Field(0.85, gt=0, le=1.0)
+    obstacle_margin_m: float = Field(5.0, ge=0)

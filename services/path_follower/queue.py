@@ -1,0 +1,96 @@
+"""The follower's paths: the one being flown, those queued after it, and those done.
+
+`replace` drops the current path and the queue, `append` queues one after them; a path too
+degenerate to fly is refused and counted done, so that whoever waits for it is not left
+waiting. Each decision is logged here, as the follower has always said it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import structlog
+
+from schemas.planning import FollowPath, PathProgress
+from services.path_follower.los import IntegralLos, LosParams
+from services.path_follower.path import Polyline
+
+DONE_SHOWN = 50  # the newest done paths each progress message lists
+
+
+class Active:
+    """The path being flown and its guidance."""
+
+    def __init__(self, cmd: FollowPath, params: LosParams) -> None:
+        self.cmd = cmd
+        self.los = IntegralLos(Polyline(cmd.path.points), params)
+
+    @property
+    def path_id(self) -> str:
+        return self.cmd.path.path_id
+
+
+class PathQueue:
+    def __init__(self, params: LosParams, log: Any = None) -> None:
+        self.params = params
+        self.log = log if log is not None else structlog.get_logger()
+        self.active: Active | None = None
+        self.waiting: deque[FollowPath] = deque()
+        self.done: list[str] = []
+        self._idle_said = False
+
+    def receive(self, cmd: FollowPath) -> None:
+        if len(cmd.path.points) < 2:
+            return
+        if cmd.mode == "replace":
+            if self.active is not None:
+                self.log.info("path_replaced", old=self.active.path_id, new=cmd.path.path_id,
+                              dropped=len(self.waiting))
+            self.waiting.clear()
+            self.active = None
+        self.waiting.append(cmd)
+        self.log.info("path_received", path_id=cmd.path.path_id, mode=cmd.mode,
+                      label=cmd.label, length_m=round(cmd.path.length_m, 1),
+                      queued=len(self.waiting))
+
+    def current(self) -> Active | None:
+        """The path to fly now: the active one, else the next flyable one from the queue."""
+        while self.active is None and self.waiting:
+            cmd = self.waiting.popleft()
+            try:
+                self.active = Active(cmd, self.params)
+            except ValueError as exc:  # a degenerate path: nothing to fly
+                self.log.warning("path_refused", path_id=cmd.path.path_id, error=str(exc))
+                self.done.append(cmd.path.path_id)
+        return self.active
+
+    def flying(self) -> None:
+        """The active path was flown this step: a later idle spell is worth saying again."""
+        self._idle_said = False
+
+    def finish(self) -> None:
+        """The active path is flown to its end; the next one, if any, becomes active."""
+        assert self.active is not None
+        self.done.append(self.active.path_id)
+        self.log.info("path_done", path_id=self.active.path_id, label=self.active.cmd.label)
+        self.active = None
+        self.current()
+
+    def idle(self) -> None:
+        """A step with nothing to fly: said once per idle spell, after the first path done."""
+        if self.active is None and not self._idle_said and self.done:
+            self.log.info("follower_idle", paths_done=len(self.done))
+            self._idle_said = True
+
+    def progress(self, t_s: float, cross_track_m: float) -> PathProgress:
+        a = self.active
+        return PathProgress(
+            t_s=t_s,
+            path_id=a.path_id if a else None,
+            along_m=a.los.along_m if a else 0.0,
+            length_m=a.los.path.length if a else 0.0,
+            cross_track_m=cross_track_m if a else 0.0,
+            queued=len(self.waiting),
+            done=self.done[-DONE_SHOWN:],
+        )

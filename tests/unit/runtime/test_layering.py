@@ -1,0 +1,146 @@
+"""The house's rules, checked by walking the imports: the framework knows no AUV message,
+imports flow one way, algorithms never touch the bus."""
+
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+
+from schemas.base import Model
+from schemas.monitor import MonitorSnapshot
+from schemas.report import MissionReport
+from schemas.scenario import Scenario
+from schemas.system import SYSTEM_TOPICS
+from schemas.topics import QUERIES, TOPICS
+
+REPO = Path(__file__).resolve().parents[3]
+OURS = ("runtime", "schemas", "services", "sim_frontseat")
+# The command line reaches every layer (lazily, per command); it is not part of the core.
+COMMAND_LINE = {"runtime.cli", "runtime.__main__"}
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def modules_in(package: str) -> dict[str, Path]:
+    return {module_name(p): p for p in (REPO / package).rglob("*.py")}
+
+
+ALL = {k: v for pkg in OURS for k, v in modules_in(pkg).items()}
+
+
+def imports_of(name: str) -> set[str]:
+    """Every module of ours that `name` imports, at the top or inside a function."""
+    tree = ast.parse(ALL[name].read_text())
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        found |= {t for t in targets if t in ALL}
+    return found
+
+
+def reachable(start: str) -> set[str]:
+    seen: set[str] = set()
+    todo = [start]
+    while todo:
+        m = todo.pop()
+        for dep in imports_of(m):
+            # importing a.b.c runs a and a.b too
+            parts = dep.split(".")
+            for i in range(1, len(parts) + 1):
+                parent = ".".join(parts[:i])
+                if parent in ALL and parent not in seen:
+                    seen.add(parent)
+                    todo.append(parent)
+    return seen
+
+
+def auv_schema_modules() -> set[str]:
+    """The modules that define the vehicle's messages: the types of every topic and query
+    that is not the framework's own, the mission's files, and every model they are made of."""
+    system = {t.type for t in SYSTEM_TOPICS}
+    roots = [t.type for t in TOPICS.values() if t.type not in system]
+    roots += [q.request for q in QUERIES.values()] + [q.reply for q in QUERIES.values()]
+    roots += [Scenario, MissionReport, MonitorSnapshot]  # and the mission's own files
+    seen: set[type] = set()
+    todo = list(roots)
+    while todo:
+        cls = todo.pop()
+        if cls in seen:
+            continue
+        seen.add(cls)
+        for f in cls.model_fields.values():
+            for arg in _types_in(f.annotation):
+                if isinstance(arg, type) and issubclass(arg, Model):
+                    todo.append(arg)
+    return {c.__module__ for c in seen} | {"schemas.topics"}
+
+
+def _types_in(annotation) -> list:
+    args = getattr(annotation, "__args__", None)
+    if not args:
+        return [annotation]
+    out = []
+    for a in args:
+        out += _types_in(a)
+    return out
+
+
+FRAMEWORK = sorted(m for m in modules_in("runtime")
+                   if m.count(".") <= 1 and m not in COMMAND_LINE
+                   and not m.startswith(("runtime.tools", "runtime.mission")))
+
+
+def test_the_framework_is_what_the_design_says():
+    # the core of design 2, and nothing of the tools or the mission among it
+    for core in ("bus", "codec", "channel", "clock", "service", "runner", "launch", "security",
+                 "log"):
+        assert f"runtime.{core}" in FRAMEWORK
+    assert len(auv_schema_modules()) >= 8  # nav, planning, detection, ... really found
+
+
+@pytest.mark.parametrize("module", FRAMEWORK)
+def test_no_framework_module_reaches_an_auv_message(module):
+    bad = reachable(module) & (auv_schema_modules() | {m for m in ALL if m.startswith(
+        ("services", "sim_frontseat", "runtime.tools", "runtime.mission"))})
+    assert not bad, f"{module} imports {sorted(bad)}"
+
+
+@pytest.mark.parametrize("module", sorted(modules_in("schemas")))
+def test_schemas_import_nothing_else_of_ours(module):
+    assert all(m.startswith("schemas") for m in imports_of(module)), module
+
+
+@pytest.mark.parametrize("module", sorted(m for m in ALL
+                                          if m.startswith(("services", "sim_frontseat"))))
+def test_services_never_import_each_other_and_only_their_shells_touch_the_bus(module):
+    top = ".".join(module.split(".")[:2]) if module.startswith("services") else "sim_frontseat"
+    deps = imports_of(module)
+    for dep in deps:
+        if dep.startswith(("services.", "sim_frontseat")):
+            assert dep.startswith(top), f"{module} imports {dep}"
+    is_shell = module.endswith(".service") or module.endswith("__init__")
+    bus_parts = {"runtime.bus", "runtime.service", "runtime.runner", "runtime.tasks"}
+    if not is_shell:
+        assert not (reachable(module) & bus_parts), f"{module} is an algorithm but uses the bus"
+
+
+def test_importing_the_framework_loads_no_auv_message():
+    """The same, at run time, in a fresh interpreter."""
+    import subprocess
+
+    code = ("import sys; import " + ", ".join(FRAMEWORK) +
+            "; print('\\n'.join(sorted(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True,
+                         text=True, check=True).stdout.split()
+    assert not set(out) & auv_schema_modules()

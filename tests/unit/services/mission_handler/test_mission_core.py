@@ -1,0 +1,401 @@
+"""The mission handler's decisions, one at a time, with no bus and no clock: the core is fed
+messages and moments, and what it returns is checked against the mission's rules."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from schemas.bathymetry import BathymetryModel
+from schemas.detection import CoverageGap, DetectedTarget, DetectionReport
+from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
+from schemas.mission import MissionCheckpoint, MissionSpec, Phase
+from schemas.nav import NavState
+from schemas.planning import PathProgress, PlanReply, Route
+from services.mission_handler.core import (
+    AskPlanner,
+    MissionCore,
+    Now,
+    SaveCheckpoint,
+    SendCommand,
+    SendPath,
+)
+from services.mission_handler.params import HandlerParams
+
+SPEC = MissionSpec()  # the paper's: 1.5 m/s, survey at 10 m
+
+
+class Quiet:
+    def __getattr__(self, _name):
+        return lambda *a, **k: None
+
+
+def nav(n=0.0, e=0.0, depth=10.0, heading=0.0, t=900.0) -> NavState:
+    return NavState(t_s=t, north_m=n, east_m=e, depth_m=depth, altitude_m=30.0,
+                    heading_rad=heading, surge_mps=1.5, depth_rate_mps=0.0)
+
+
+def now(t=900.0, speed=50.0, wall=0.0, mode: Mode | None = Mode.BACKSEAT, **nav_kw) -> Now:
+    status = None if mode is None else FrontseatStatus(
+        t_s=t, mode=mode, mode_since_s=0.0, mission_timeout_s=7200.0)
+    return Now(t_s=t, speed=speed, nav=nav(t=t, **nav_kw), frontseat=status, wall_s=wall)
+
+
+def event(kind: str, t=900.0, mode=Mode.HANDOVER) -> FrontseatEvent:
+    return FrontseatEvent(t_s=t, kind=kind, mode=mode, deadline_s=t + 10.0)
+
+
+def flat(depth=45.0) -> BathymetryModel:
+    planes = np.zeros((40, 40, 3))
+    planes[..., 0] = depth
+    return BathymetryModel(t_s=0, origin_m=(-400.0, -400.0), cell_m=20.0, planes=planes)
+
+
+def report(targets=1, gaps=1) -> DetectionReport:
+    ts = [DetectedTarget(id=i, center_m=(120.0 + 60 * i, 180.0), size_m=(14.0, 12.0, 3.0),
+                         yaw_rad=0.5, top_depth_m=41.0, points=500) for i in range(targets)]
+    gs = [CoverageGap(id=i, polygon_m=[(0.0, 200.0 + 80 * i), (0.0, 240.0 + 80 * i),
+                                       (300.0, 240.0 + 80 * i), (300.0, 200.0 + 80 * i)],
+                      area_m2=12000.0, cells=480) for i in range(gaps)]
+    return DetectionReport(t_s=905.0, soundings=10**6, cell_m=5.0, targets=ts, gaps=gs,
+                           detect_s=0.2)
+
+
+def core(state: MissionCheckpoint | None = None, **params) -> MissionCore:
+    return MissionCore(HandlerParams(mission=SPEC, **params), state, Quiet())
+
+
+def paths(actions) -> list:
+    return [a.message for a in actions if isinstance(a, SendPath)]
+
+
+def asks(actions) -> list:
+    return [a.request for a in actions if isinstance(a, AskPlanner)]
+
+
+def commands(actions) -> list:
+    return [a.message for a in actions if isinstance(a, SendCommand)]
+
+
+def answer(request, length=None) -> PlanReply:
+    """What a planner would say: a straight way from start to goal, 1 m apart."""
+    a = (request.start.north_m, request.start.east_m, request.start.depth_m)
+    b = (request.goal.north_m, request.goal.east_m, request.goal.depth_m)
+    n = max(int(math.dist(a, b)) + 1, 2)
+    pts = np.linspace(a, b, n)
+    route = Route(path_id=request.request_id, points=pts, speed_mps=1.5)
+    return PlanReply(request_id=request.request_id, path=route, stage="rrt_star",
+                     planning_s=0.01, length_m=route.length_m, note="")
+
+
+def handed_over(**params) -> tuple[MissionCore, list]:
+    c = core(**params)
+    out = c.on_event(event("handover"), now(n=5.0, e=7.0, heading=1.0))
+    return c, out
+
+
+def planning(targets=1, gaps=1) -> tuple[MissionCore, AskPlanner]:
+    c, _ = handed_over()
+    c.on_bathymetry(flat(), now())
+    (req,) = asks(c.on_detection(report(targets, gaps), now()))
+    return c, req
+
+
+def fly_all(c: MissionCore, req, t=910.0) -> list:
+    """Answer every query as it comes; every path the core sends meanwhile."""
+    sent = []
+    while req is not None:
+        out = c.on_plan_reply(answer(req), now(t=t))
+        sent += paths(out)
+        nxt = asks(out)
+        req = nxt[0] if nxt else None
+    return sent
+
+
+# -- the handover --------------------------------------------------------------------------
+
+
+def test_at_the_handover_it_holds_control_straight_ahead_at_survey_depth():
+    c, out = handed_over(first_plan_s=3.0)
+    (hold,) = paths(out)
+    assert hold.mode == "replace" and hold.kind == "hold"
+    pts = hold.path.points
+    assert np.allclose(pts[0], (5.0, 7.0, SPEC.survey.depth))
+    assert np.allclose(pts[:, 2], SPEC.survey.depth)
+    d = pts[-1, :2] - pts[0, :2]
+    assert math.atan2(d[1], d[0]) == pytest.approx(1.0)  # the vehicle's heading
+    # as long as the first plan is expected to take, in mission time at this speed
+    assert hold.path.length_m == pytest.approx(3.0 * 50.0 * SPEC.vehicle.speed, rel=0.01)
+    assert any(isinstance(a, SaveCheckpoint) for a in out)
+    assert c.state.handover_t_s == 900.0 and c.phase is Phase.HANDOVER
+
+
+def test_without_navigation_the_hold_waits_for_the_first_fix():
+    c = core()
+    out = c.on_event(event("handover"), Now(t_s=900.0, speed=50.0))
+    assert paths(out) == []
+    assert paths(c.on_tick(now())) != []
+
+
+def test_a_second_handover_event_changes_nothing():
+    c, _ = handed_over()
+    assert paths(c.on_event(event("handover", t=950.0), now())) == []
+    assert c.state.handover_t_s == 900.0
+
+
+def test_control_lost_before_the_handover_is_not_its_business():
+    c = core()
+    c.on_event(event("setpoint_timeout", mode=Mode.LOITER), now())
+    assert not c.lost
+
+
+# -- keeping path ahead while the detector works -------------------------------------------
+
+
+def test_while_waiting_for_detection_a_long_hold_is_cut_to_what_a_query_needs():
+    c, _ = handed_over(first_plan_s=3.0, plan_budget_s=1.0)
+    first = c.sent[-1]
+    c.on_progress(PathProgress(t_s=901, path_id=first.path_id, along_m=3.0, length_m=225.0,
+                               cross_track_m=0.0, queued=0, done=[]), now())
+    (cut,) = paths(c.on_tick(now(wall=0.6)))
+    need_m = (1.0 + 1.5) * 50.0 * SPEC.vehicle.speed
+    assert cut.mode == "replace" and cut.kind == "hold"
+    assert cut.path.length_m == pytest.approx(need_m + 2.0, abs=2.5)
+    assert np.allclose(cut.path.points[0, :2], c.last_points[0, :2])
+
+
+def test_while_waiting_for_detection_a_short_queue_is_extended():
+    c, _ = handed_over(first_plan_s=0.5)  # 37.5 m: less than a query needs
+    before = c.queued_ahead_s()
+    (more,) = paths(c.on_tick(now(wall=0.5)))
+    assert more.mode == "append"
+    assert c.queued_ahead_s() == pytest.approx(c.planning_mission_s(50.0), rel=0.01)
+    assert c.queued_ahead_s() > before
+
+
+def test_the_path_ahead_is_looked_at_every_half_wall_second_of_the_wait():
+    c, _ = handed_over(first_plan_s=0.5)
+    first = c.sent[-1]
+    out = c.on_progress(PathProgress(t_s=901, path_id=first.path_id, along_m=1.0,
+                                     length_m=37.5, cross_track_m=0.0, queued=0, done=[]),
+                        now(wall=0.3))
+    assert paths(out) == []  # a report that comes at once needs no more path
+    assert len(paths(c.on_tick(now(wall=0.55)))) == 1
+    assert paths(c.on_tick(now(wall=0.8))) == []  # not again before another half second
+
+
+@settings(max_examples=60, deadline=None)
+@given(speed=st.floats(1.0, 100.0), along=st.floats(0.0, 1.0), first=st.floats(0.2, 8.0))
+def test_after_a_tick_the_queue_lasts_at_least_one_query(speed, along, first):
+    c = core(first_plan_s=first)
+    c.on_event(event("handover"), now(speed=speed))
+    hold = c.sent[-1]
+    c.on_progress(PathProgress(t_s=901, path_id=hold.path_id, along_m=along * hold.length_m,
+                               length_m=hold.length_m, cross_track_m=0.0, queued=0, done=[]),
+                  now(speed=speed))
+    c.on_tick(now(speed=speed, wall=0.5))
+    need = c.planning_mission_s(speed)
+    assert c.queued_ahead_s() >= need - 2.0 / SPEC.vehicle.speed
+    # and never far more than that plus the slack, unless the hold was already short
+    assert c.queued_ahead_s() <= max(need + 20.0 + 2.0, 20.0 / SPEC.vehicle.speed + need)
+
+
+# -- planning the subareas -----------------------------------------------------------------
+
+
+def test_the_detection_starts_planning_from_the_end_of_the_hold():
+    c, req = planning()
+    assert c.phase in (Phase.INSPECTING, Phase.FILLING)
+    tail = c.tail
+    assert (req.start.north_m, req.start.east_m) == (tail.north_m, tail.east_m)
+    assert req.budget_s == c.params.plan_budget_s
+    first = c.state.subareas[0]
+    a = first.lines[0][0]
+    assert (req.goal.north_m, req.goal.east_m, req.goal.depth_m) == pytest.approx(a)
+    assert [s.status for s in c.state.subareas] == ["pending"] * 2
+    # targets are obstacles, inflated by the margin, down to below the seabed
+    (ob,) = req.obstacles
+    assert ob.size_m == pytest.approx((14.0 + 10.0, 12.0 + 10.0))
+    assert ob.bottom_depth_m > 45.0
+
+
+def test_detection_waits_a_moment_for_the_bathymetry():
+    c, _ = handed_over()
+    assert asks(c.on_detection(report(), now(wall=10.0))) == []
+    assert asks(c.on_tick(now(wall=10.5))) == []
+    (req,) = asks(c.on_tick(now(wall=11.1)))  # then goes on without it
+    assert req.bathymetry is None
+
+
+def test_each_answer_sends_the_transit_then_the_line_and_asks_for_the_next():
+    c, req = planning()
+    out = c.on_plan_reply(answer(req), now(t=910.0))
+    transit, line = paths(out)
+    assert (transit.kind, transit.mode) == ("transit", "append")
+    assert line.kind == c.state.subareas[0].kind
+    assert np.allclose(transit.path.points[-1], line.path.points[0], atol=1e-6)
+    assert transit.planning_s == pytest.approx(0.01) and line.planning_s == 0.0
+    (nxt,) = asks(out)
+    assert c.state.subareas[0].status == "planned"
+    assert c.state.subareas[0].path_ids == [transit.path.path_id, line.path.path_id]
+    # the next query starts where the line ends
+    assert (nxt.start.north_m, nxt.start.east_m) == pytest.approx(tuple(line.path.points[-1, :2]))
+
+
+def test_a_failed_query_is_retried_once_with_twice_the_budget_then_skipped():
+    c, req = planning()
+    out = c.on_plan_failed(req.request_id, "no_path", "boxed in", now())
+    (again,) = asks(out)
+    assert again.budget_s == 2 * req.budget_s and again.goal == req.goal
+    out = c.on_plan_failed(again.request_id, "timeout", "slow", now())
+    first = c.state.subareas[0]
+    assert first.status == "skipped" and "timeout" in first.reason
+    (nxt,) = asks(out)  # on with the next subarea
+    assert nxt.goal != req.goal
+
+
+@pytest.mark.parametrize("reason", ["invalid_request", "goal_invalid"])
+def test_a_query_that_cannot_succeed_is_not_retried(reason):
+    c, req = planning()
+    c.on_plan_failed(req.request_id, reason, "no", now())
+    assert c.state.subareas[0].status == "skipped"
+
+
+def test_an_answer_to_a_question_no_longer_asked_is_ignored():
+    c, req = planning()
+    stale = answer(req).model_copy(update={"request_id": "inspect:0/q0.1/999"})
+    assert paths(c.on_plan_reply(stale, now())) == []
+    assert c.job is not None and c.job.asked == req.request_id
+
+
+def test_when_every_subarea_is_flown_it_says_mission_done():
+    c, req = planning()
+    sent = fly_all(c, req)
+    assert all(s.status == "planned" for s in c.state.subareas)
+    assert commands(c.on_tick(now())) == []  # planned is not flown
+    done = [p.path.path_id for p in sent]
+    out = c.on_progress(PathProgress(t_s=1500, path_id=None, along_m=0, length_m=0,
+                                     cross_track_m=0, queued=0, done=done), now(t=1500.0))
+    (cmd,) = commands(out)
+    assert cmd.kind == "mission_done" and "2 of 2 subareas done" in cmd.reason
+    assert c.state.mission_done and c.phase is Phase.DONE
+    assert all(s.status == "done" for s in c.state.subareas)
+
+
+def test_nothing_found_means_done_at_once():
+    c, _ = handed_over()
+    c.on_bathymetry(flat(), now())
+    (cmd,) = commands(c.on_detection(report(0, 0), now()))
+    assert cmd.kind == "mission_done"
+
+
+# -- losing and taking back control --------------------------------------------------------
+
+
+def test_control_lost_is_taken_back_from_where_the_vehicle_is():
+    c, req = planning()
+    fly_all(c, req)
+    out = c.on_event(event("setpoint_timeout", mode=Mode.LOITER),
+                     now(mode=Mode.LOITER, n=50.0, e=60.0, depth=12.0, heading=2.0))
+    hold = paths(out)[0]
+    assert hold.mode == "replace" and np.allclose(hold.path.points[0], (50.0, 60.0, 12.0))
+    (cmd, *_) = commands(out)
+    assert cmd.kind == "request_control"
+    # nothing was flown: every subarea is planned again, from the new hold
+    (again,) = asks(out)
+    assert (again.start.north_m, again.start.east_m) == pytest.approx(
+        tuple(hold.path.points[-1, :2]))
+
+
+def test_control_is_asked_for_even_when_the_status_has_not_caught_up_with_the_loss():
+    c, req = planning()
+    fly_all(c, req)
+    # the frontseat says the event first; its status of the same step comes after
+    out = c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER),
+                     now(t=950.0, mode=Mode.BACKSEAT))
+    assert [m.kind for m in commands(out)] == ["request_control"]
+
+
+def test_no_control_request_when_a_newer_status_says_backseat_again():
+    c, req = planning()
+    fly_all(c, req)
+    c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER), now(t=950.0))
+    c.lost = True
+    c.job = None
+    out = c.on_tick(Now(t_s=951.0, speed=50.0, nav=nav(t=951.0), frontseat=FrontseatStatus(
+        t_s=951.0, mode=Mode.BACKSEAT, mode_since_s=950.5, mission_timeout_s=7200.0)))
+    assert commands(out) == [] and paths(out)[0].mode == "replace"
+
+
+def test_control_lost_during_a_query_drops_its_answer_and_plans_again():
+    c, req = planning()
+    c.on_event(event("setpoint_timeout", mode=Mode.LOITER), now(mode=Mode.LOITER))
+    assert c.lost  # the query in flight is let finish
+    out = c.on_plan_reply(answer(req), now(mode=Mode.LOITER, n=-20.0, e=3.0))
+    sent = paths(out)
+    assert [p.kind for p in sent] == ["hold"] and sent[0].mode == "replace"
+    assert commands(out)[0].kind == "request_control"
+    (again,) = asks(out)
+    assert again.goal == req.goal and again.request_id != req.request_id
+
+
+def test_a_flown_subarea_stays_done_after_a_take_back():
+    c, req = planning()
+    out = c.on_plan_reply(answer(req), now())
+    first = c.state.subareas[0]
+    c.on_progress(PathProgress(t_s=1000, path_id=None, along_m=0, length_m=0,
+                               cross_track_m=0, queued=0, done=first.path_ids), now())
+    assert first.status == "done"
+    (nxt,) = asks(out)
+    c.on_plan_reply(answer(nxt), now())
+    c.on_event(event("setpoint_timeout", mode=Mode.LOITER), now(mode=Mode.LOITER))
+    assert [s.status for s in c.state.subareas] == ["done", "pending"]
+
+
+# -- a restarted handler -------------------------------------------------------------------
+
+
+def test_a_restarted_handler_takes_back_control_and_plans_what_is_left():
+    c, req = planning()
+    c.on_plan_reply(answer(req), now())
+    first = c.state.subareas[0]
+    c.on_progress(PathProgress(t_s=1000, path_id=None, along_m=0, length_m=0,
+                               cross_track_m=0, queued=0, done=first.path_ids), now())
+    saved = MissionCheckpoint.model_validate_json(c.state.model_dump_json())
+    again = core(saved)
+    assert again.resuming
+    out = again.on_tick(now(mode=Mode.LOITER, n=70.0, e=80.0))
+    assert paths(out)[0].mode == "replace"
+    assert commands(out)[0].kind == "request_control"
+    (req2,) = asks(out)
+    assert [s.status for s in again.state.subareas] == ["done", "pending"]
+    assert req2.goal.north_m == pytest.approx(again.state.subareas[1].lines[0][0][0])
+
+
+def test_a_finished_mission_stays_finished_after_a_restart():
+    again = core(MissionCheckpoint(handover_t_s=900.0, mission_done=True))
+    assert again.phase is Phase.DONE
+    assert again.on_tick(now()) == []
+    assert again.on_event(event("setpoint_timeout", mode=Mode.LOITER), now()) == []
+
+
+# -- what it tells -------------------------------------------------------------------------
+
+
+def test_the_status_says_what_the_vehicle_is_flying_not_what_is_planned():
+    c, req = planning()
+    assert c.status(910.0).phase is Phase.PLANNING  # still on the hold
+    sent = paths(c.on_plan_reply(answer(req), now()))
+    line = sent[-1]
+    c.on_progress(PathProgress(t_s=950, path_id=line.path.path_id, along_m=3.0, length_m=50,
+                               cross_track_m=0, queued=0, done=[]), now())
+    st = c.status(950.0)
+    first = c.state.subareas[0]
+    assert st.current == first.label
+    assert st.phase is (Phase.INSPECTING if first.kind == "inspect" else Phase.FILLING)
+    assert st.planning == c.state.subareas[1].label
+    assert (st.subareas_total, st.subareas_done) == (2, 0)
