@@ -28,6 +28,7 @@ from schemas.system import CLOCK, HEALTH, LOG
 
 HEALTH_PERIOD_S = 1.0  # wall: health is for operators, not mission logic
 LOG_FLUSH_S = 0.2
+READY_WARN_S = 10.0  # wall: a service not ready by then is probably missing ctx.ready()
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -96,6 +97,14 @@ def _flush_logs(pub: Any, tap: logging_setup.LogTap, name: str, vehicle: str) ->
                 ),
             )
         )
+
+
+async def _warn_unless_ready(ctx: Context, log: Any) -> None:
+    """A service that never says it is ready is never seen as up: say so, once."""
+    await asyncio.sleep(READY_WARN_S)
+    if not ctx.is_ready:
+        log.warning("not_ready", waited_s=READY_WARN_S,
+                    hint="the service has not called ctx.ready(): nobody sees it as up")
 
 
 async def _watch_parent() -> None:
@@ -179,6 +188,8 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
                 service = service_cls(ctx, params)
                 log.info("service_started", pid=os.getpid(), clock=config.clock,
                          speed=clock.speed)
+                if announce:
+                    aux.append(tg.create_task(_warn_unless_ready(ctx, log)))
                 await service.run()
                 log.info("service_finished")
             finally:

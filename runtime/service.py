@@ -81,7 +81,11 @@ class Context:
 
     def ready(self) -> None:
         """Say that the service has subscribed to what it reads and can serve: only now is it
-        announced to the others (its liveliness token). Later calls do nothing."""
+        announced to the others (its liveliness token). Later calls do nothing.
+
+        A service on the mission clock is built only once the clock ticks, so it is ready only
+        after its owner has started ticking (the frontseat ticks, paused, while it waits for
+        its crew to be ready)."""
         if not self.is_ready:
             self.is_ready = True
             if self._on_ready is not None:
@@ -113,6 +117,9 @@ class Context:
         """Subscribe now and keep only the newest message for the reader: `.value`, or
         `await .get()` for the first."""
         self._check(topic, self._reads, "subscribes to")
+        missing = [p for p in topic.parts if p not in parts]
+        if missing:  # a wildcard has many newest messages, one per key
+            raise ValueError(f"latest({topic.name}) keeps one key: give {', '.join(missing)}")
         return Latest(self.bus.subscribe(topic, policy=Policy.LATEST, capacity=1, **parts))
 
     async def query(self, topic: QueryTopic[Req, Rep], request: Req, *, timeout_s: float,

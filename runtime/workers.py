@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
@@ -26,13 +27,13 @@ T = TypeVar("T")
 _PR_SET_PDEATHSIG = 1
 
 
-def _worker_init(nice: int) -> None:
+def _worker_init(service_pid: int, tie: bool, nice: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):
+    if tie and sys.platform.startswith("linux"):
         # The service's death (even SIGKILL) kills the worker: a pool must not outlive it.
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        if os.getppid() == 1:  # the service died before the line above took effect
+        if os.getppid() != service_pid:  # it died before the line above took effect
             os._exit(1)
     if nice:
         os.nice(nice)
@@ -57,9 +58,13 @@ class WorkerPool:
         self._warming: list[asyncio.Future] = []
 
     async def __aenter__(self) -> WorkerPool:
+        # The kernel's parent-death signal follows the thread that started the worker, and
+        # workers start on the thread that submits: only the main thread lives as long as
+        # the service.
+        tie = threading.current_thread() is threading.main_thread()
         self._pool = ProcessPoolExecutor(
             max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_init, initargs=(self._nice,))
+            initializer=_worker_init, initargs=(os.getpid(), tie, self._nice))
         if self._warm_up is not None:
             loop = asyncio.get_running_loop()
             self._warming = [loop.run_in_executor(self._pool, self._warm_up)

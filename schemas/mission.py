@@ -76,6 +76,7 @@ class MissionCheckpoint(Model):
     detection: DetectionReport | None = None
     subareas: list[SubareaState] = Field(default_factory=list)
     mission_done: bool = False
+    restarts: int = Field(default=0, ge=0, description="times the handler resumed from it")
 
 
 class MissionSetup(Model):

@@ -12,7 +12,6 @@ import asyncio
 import json
 import math
 import time
-from collections import deque
 from typing import Any
 
 from pydantic import Field, model_validator
@@ -36,11 +35,10 @@ from schemas.topics import (
     SETPOINT,
 )
 from sim_frontseat.inputs import BackseatInputs
+from sim_frontseat.pacing import TICK_PERIOD_WALL_S, TickPacer
 from sim_frontseat.simulation import Simulation
 
-TICK_PERIOD_WALL_S = 0.05  # clock ticks at 20 Hz wall, whatever the speed
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
-PACE_TICKS = 20  # the pace published is measured over this many ticks (a second)
 STATUS_PERIOD_S = 1.0  # mission time
 LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
 FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
@@ -145,9 +143,7 @@ class SimFrontseat(Service):
         ticks = self.ctx.publisher(CLOCK)
         next_status = 0.0
         ticks.put(clock.tick(sim.t))
-        last_tick_wall = time.monotonic()
-        # (wall, mission) at recent ticks: the pace really kept, which the followers run by.
-        paces: deque[tuple[float, float]] = deque([(last_tick_wall, sim.t)], maxlen=PACE_TICKS)
+        pacer = TickPacer(time.monotonic(), sim.t)
         status.put(self._status())
         while sim.mode is not Mode.ENDED:
             await clock.sleep_until(sim.t + sim.dt_s)
@@ -174,14 +170,9 @@ class SimFrontseat(Service):
             if step.events or sim.t >= next_status:
                 status.put(self._status())
                 next_status = sim.t + STATUS_PERIOD_S
-            # Ticks keep a wall-time rate, so followers stay in step even when it runs behind.
-            now = time.monotonic()
-            if now - last_tick_wall >= TICK_PERIOD_WALL_S:
-                (w0, t0) = paces[0]
-                pace = (sim.t - t0) / (now - w0) if now - w0 > 0.1 else None
+            tick, pace = pacer.due(time.monotonic(), sim.t)
+            if tick:
                 ticks.put(clock.tick(sim.t, pace=pace))
-                paces.append((now, sim.t))
-                last_tick_wall = now
         ticks.put(clock.tick(sim.t))
         self.ctx.detail = f"ended at t={sim.t:.1f} s"
         self.log.info("frontseat_ended", t_s=round(sim.t, 1), pings=sim.pings)

@@ -26,7 +26,8 @@ def mission_setup(launch: LaunchFile, scenario: Scenario, scenario_file: Path, s
 
 def configure_services(launch: LaunchFile, setup: MissionSetup) -> LaunchFile:
     """The launch file with each service given its part of the mission; what the launch file
-    itself says of a parameter gives way to the mission's."""
+    itself says of a parameter gives way to the mission's. plugins.ServiceNotFound when the
+    launch file names a service that is not installed."""
     services = []
     for spec in launch.services:
         hook = getattr(plugins.load(spec.service), "mission_params", None)

@@ -20,7 +20,7 @@ from typing import IO, Any
 
 import structlog
 
-from runtime import security
+from runtime import plugins, security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.files import write_atomically
 from runtime.launch import Supervisor, attach_hint, local_connect
@@ -137,7 +137,12 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     for old in (Path(setup.file("checkpoint")), timeline_file, trajectory_file):
         old.unlink(missing_ok=True)
     log_file = log_file or run_dir / f"{scenario.name}.log"
-    launch = configure_services(launch, setup)
+    try:
+        launch = configure_services(launch, setup)
+    except plugins.ServiceNotFound as exc:
+        claim.release()
+        out.write(f"auv run: {exc}\n")
+        return EXIT_CONFIG
     progress = Progress(out)
 
     def echo_problems(name: str, record: dict[str, Any]) -> None:

@@ -136,9 +136,12 @@ class MissionCore:
         self.seq = 0
         self._last_planning_s = 0.0
         self._waited_from = math.inf  # wall s: since when the detection is waited for
+        self._bathymetry_until = -math.inf  # wall s: no query before, without bathymetry
         self._out: list[Action] = []
         if self.resuming:
-            self.log.info("resuming", done=sum(s.status == "done" for s in self.state.subareas))
+            self.state.restarts += 1
+            self.log.info("resuming", done=sum(s.status == "done" for s in self.state.subareas),
+                          restarts=self.state.restarts)
 
     # -- inputs -------------------------------------------------------------------------------
 
@@ -183,11 +186,12 @@ class MissionCore:
         self._last_planning_s = reply.planning_s
         self.log.info("plan_ok", label=sub.label, stage=reply.stage,
                       length_m=round(reply.length_m, 1), planning_s=round(reply.planning_s, 3))
+        transit_id = self._next_id(sub.label, "transit")
         if self.lost:
             # Taken back: this subarea is planned again from where the vehicle is.
             self.job = None
             return self._advance(now)
-        transit = reply.path.model_copy(update={"path_id": self._next_id(sub.label, "transit")})
+        transit = reply.path.model_copy(update={"path_id": transit_id})
         self._send_line(job, transit, now)
         return self._advance(now)
 
@@ -207,8 +211,8 @@ class MissionCore:
         return self._advance(now)
 
     def on_tick(self, now: Now) -> list[Action]:
-        """Now and then (the service: ten times a wall second): for what waits on time or on
-        navigation."""
+        """Now and then (the service: ten times a wall second): for what waits on wall time
+        or on navigation."""
         return self._advance(now)
 
     # -- what the mission does next -----------------------------------------------------------
@@ -228,6 +232,9 @@ class MissionCore:
             self.resuming = False
             self._take_back("restarted", now)
             self._waited_from = now.wall_s
+            # The bathymetry is retained on the bus, on its way: the first query waits for it
+            # as a fresh mission does.
+            self._bathymetry_until = now.wall_s + BATHYMETRY_WAIT_S
         elif not self.holding and self.tail is None:
             if now.nav is None:
                 return
@@ -247,6 +254,8 @@ class MissionCore:
                 return
         if self.phase in (Phase.WAITING, Phase.HANDOVER):
             self.phase = Phase.PLANNING
+        if self.bathymetry is None and now.wall_s < self._bathymetry_until and not self.lost:
+            return
         while True:
             if self.job is not None and self.job.asked is not None:
                 return  # waiting for the planner
@@ -269,8 +278,8 @@ class MissionCore:
         report = self.report
         if report is None:
             return False
-        if self.bathymetry is None and now.wall_s - (self.report_wall_s or now.wall_s) \
-                < BATHYMETRY_WAIT_S:
+        if self.bathymetry is None and self.report_wall_s is not None \
+                and now.wall_s - self.report_wall_s < BATHYMETRY_WAIT_S:
             return False
         self.state.detection = report
         found = subareas(report.targets, report.gaps, self.spec, self.bathymetry)
@@ -522,7 +531,10 @@ class MissionCore:
 
     def _next_id(self, label: str, what: str) -> str:
         self.seq += 1
-        return f"{label}/{what}/{self.seq}"
+        # After a restart the count starts again: the run number keeps ids apart from those
+        # the follower already reported done.
+        run = f"r{self.state.restarts}." if self.state.restarts else ""
+        return f"{label}/{what}/{run}{self.seq}"
 
     def _save(self) -> None:
         self._out.append(SaveCheckpoint(self.state))

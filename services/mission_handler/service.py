@@ -1,8 +1,8 @@
 """The mission handler as a service: the wiring around its core (`core.py`, the decisions).
 
-What it hears (frontseat events, the detection report, the follower's progress, plan replies,
-a tick twice a wall second) goes through one inbox into the core, with the newest
-navigation, frontseat status and bathymetry; what the core returns is done here: paths to
+What it hears (frontseat events, the detection report and bathymetry, the follower's progress,
+plan replies, a tick ten times a wall second) goes through one inbox into the core, with the
+newest navigation and frontseat status; what the core returns is done here: paths to
 the follower, commands to the frontseat, queries to the planner, the checkpoint saved.
 """
 
@@ -94,9 +94,8 @@ class MissionHandler(Service):
 
     async def _handle(self) -> None:
         core = self.core
-        if core.resuming:  # a restarted handler takes control back at once, from the vehicle
-            await self.nav.get()
-            self._do(core.on_tick(self._now()))
+        if core.resuming:
+            self.log.info("resuming_from", checkpoint=self.params.checkpoint)
         while True:
             item = await self.inbox.get()
             now = self._now()
@@ -115,6 +114,8 @@ class MissionHandler(Service):
                     actions = core.on_bathymetry(item, now)
                 case PathProgress():
                     actions = core.on_progress(item, now)
+                case _:
+                    raise TypeError(f"the mission handler was handed a {type(item).__name__}")
             self._do(actions)
 
     def _do(self, actions: list[Action]) -> None:

@@ -1,22 +1,36 @@
-"""The follower's paths: the one being flown, those queued after it, and those done.
+"""The follower's decisions: the path being flown, those queued after it, those done, and
+each guidance step (a setpoint from fresh navigation, progress now and then).
 
 `replace` drops the current path and the queue, `append` queues one after them; a path too
 degenerate to fly is refused and counted done, so that whoever waits for it is not left
-waiting. Each decision is logged here, as the follower has always said it.
+waiting. With nothing to fly, or only stale navigation, it sends nothing: the frontseat's
+setpoint timeout then takes over, by design. Each decision is logged here.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 from typing import Any
 
 import structlog
 
+from schemas.nav import NavState, Setpoint
 from schemas.planning import FollowPath, PathProgress
 from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
 
 DONE_SHOWN = 50  # the newest done paths each progress message lists
+PROGRESS_PERIOD_S = 1.0  # mission time
+NAV_STALE_S = 2.0  # no setpoint from a navigation fix older than this (mission time)
+
+
+@dataclass(frozen=True)
+class Step:
+    """What one guidance step says: a setpoint, progress, either, both or neither."""
+
+    setpoint: Setpoint | None
+    progress: PathProgress | None
 
 
 class Active:
@@ -39,6 +53,30 @@ class PathQueue:
         self.waiting: deque[FollowPath] = deque()
         self.done: list[str] = []
         self._idle_said = False
+        self._cross_track_m = 0.0
+        self._next_progress_s = 0.0
+
+    def step(self, t_s: float, nav: NavState | None, source: str) -> Step:
+        """One guidance step at mission time t_s, from the newest navigation."""
+        active = self.current()
+        setpoint = None
+        changed = False
+        if active is not None and nav is not None and t_s - nav.t_s <= NAV_STALE_S:
+            self.flying()
+            g = active.los.update(nav.t_s, nav.north_m, nav.east_m)
+            self._cross_track_m = g.cross_track_m
+            setpoint = Setpoint(t_s=t_s, heading_rad=g.heading_rad, depth_m=g.depth_m,
+                                surge_mps=active.cmd.path.speed_mps, source=source)
+            if g.done:
+                self.finish()
+                changed = True  # said at once: the mission handler waits for it
+        else:
+            self.idle()
+        progress = None
+        if changed or t_s >= self._next_progress_s:
+            progress = self.progress(t_s, self._cross_track_m)
+            self._next_progress_s = t_s + PROGRESS_PERIOD_S
+        return Step(setpoint, progress)
 
     def receive(self, cmd: FollowPath) -> None:
         if len(cmd.path.points) < 2:

@@ -12,13 +12,10 @@ from pydantic import Field
 from runtime.service import Latest, Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
-from schemas.nav import NavState, Setpoint
+from schemas.nav import NavState
 from schemas.topics import FOLLOW_PATH, NAV, PATH_PROGRESS, SETPOINT
 from services.path_follower.los import LosParams
 from services.path_follower.queue import PathQueue
-
-PROGRESS_PERIOD_S = 1.0  # mission time
-NAV_STALE_S = 2.0  # no setpoint from a navigation fix older than this (mission time)
 
 
 class FollowerParams(Model):
@@ -45,28 +42,11 @@ class PathFollower(Service):
         await run_with_daemons(self._guide(nav), commands.feed(self.paths.receive))
 
     async def _guide(self, navs: Latest[NavState]) -> None:
-        clock = self.ctx.clock
-        paths = self.paths
         setpoints = self.ctx.publisher(SETPOINT)
         progress = self.ctx.publisher(PATH_PROGRESS)
-        next_progress = 0.0
-        cross_track_m = 0.0
-        async for t in clock.every(1.0 / self.params.rate_hz):
-            active = paths.current()
-            nav = navs.value
-            changed = False
-            if active is not None and nav is not None and t - nav.t_s <= NAV_STALE_S:
-                paths.flying()
-                g = active.los.update(nav.t_s, nav.north_m, nav.east_m)
-                cross_track_m = g.cross_track_m
-                setpoints.put(Setpoint(t_s=t, heading_rad=g.heading_rad, depth_m=g.depth_m,
-                                       surge_mps=active.cmd.path.speed_mps,
-                                       source=self.ctx.name))
-                if g.done:
-                    paths.finish()
-                    changed = True
-            else:
-                paths.idle()
-            if changed or t >= next_progress:
-                progress.put(paths.progress(t, cross_track_m))
-                next_progress = t + PROGRESS_PERIOD_S
+        async for t in self.ctx.clock.every(1.0 / self.params.rate_hz):
+            step = self.paths.step(t, navs.value, self.ctx.name)
+            if step.setpoint is not None:
+                setpoints.put(step.setpoint)
+            if step.progress is not None:
+                progress.put(step.progress)

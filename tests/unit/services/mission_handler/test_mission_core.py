@@ -368,12 +368,28 @@ def test_a_restarted_handler_takes_back_control_and_plans_what_is_left():
     saved = MissionCheckpoint.model_validate_json(c.state.model_dump_json())
     again = core(saved)
     assert again.resuming
+    assert again.on_tick(Now(t_s=1001.0, speed=50.0)) == []  # no navigation yet
     out = again.on_tick(now(mode=Mode.LOITER, n=70.0, e=80.0))
     assert paths(out)[0].mode == "replace"
     assert commands(out)[0].kind == "request_control"
-    (req2,) = asks(out)
+    assert asks(out) == []  # the retained bathymetry is on its way: the query waits for it
+    (req2,) = asks(again.on_bathymetry(flat(), now(wall=0.2)))
+    assert req2.bathymetry is not None
     assert [s.status for s in again.state.subareas] == ["done", "pending"]
     assert req2.goal.north_m == pytest.approx(again.state.subareas[1].lines[0][0][0])
+    # every id it makes differs from those of the run before, which the follower has seen
+    before = {i for s in c.state.subareas for i in s.path_ids}
+    assert req2.request_id not in before
+    assert not {p.path.path_id for p in paths(out)} & before
+
+
+def test_a_restarted_handler_without_bathymetry_plans_after_a_moment():
+    c, req = planning()
+    again = core(MissionCheckpoint.model_validate_json(c.state.model_dump_json()))
+    again.on_tick(now(wall=5.0))
+    assert asks(again.on_tick(now(wall=5.5))) == []
+    (late,) = asks(again.on_tick(now(wall=6.1)))
+    assert late.bathymetry is None and late.goal == req.goal
 
 
 def test_a_finished_mission_stays_finished_after_a_restart():

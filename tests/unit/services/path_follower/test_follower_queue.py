@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from structlog.testing import capture_logs
 
+from schemas.nav import NavState
 from schemas.planning import FollowPath, Route
 from services.path_follower.los import LosParams
 from services.path_follower.queue import PathQueue
@@ -121,3 +122,38 @@ def test_progress_lists_only_the_newest_done_paths(queue):
         queue.finish()
     done = queue.progress(0.0, 0.0).done
     assert len(done) == 50 and done[-1] == "p59" and done[0] == "p10"
+
+
+def fix(t: float, n: float = 0.0, e: float = 0.0) -> NavState:
+    return NavState(t_s=t, north_m=n, east_m=e, depth_m=5.0, heading_rad=0.0, surge_mps=1.5,
+                    depth_rate_mps=0.0)
+
+
+def test_a_step_on_fresh_navigation_steers_along_the_path(queue):
+    queue.receive(cmd("a", points=[[0, 0, 5], [0, 100, 5]]))  # due east
+    step = queue.step(10.0, fix(9.9, n=3.0, e=10.0), "follower")
+    sp = step.setpoint
+    assert sp is not None and sp.source == "follower" and sp.t_s == 10.0
+    assert sp.depth_m == pytest.approx(5.0) and sp.surge_mps == 1.5
+    # north of an eastward line: it steers back south of east
+    assert 0.5 * np.pi < sp.heading_rad < np.pi
+    assert step.progress is not None and step.progress.path_id == "a"
+
+
+def test_stale_navigation_or_nothing_to_fly_sends_no_setpoint(queue):
+    assert queue.step(10.0, fix(9.0), "f").setpoint is None  # nothing to fly
+    queue.receive(cmd("a"))
+    assert queue.step(10.0, None, "f").setpoint is None
+    assert queue.step(20.0, fix(17.5), "f").setpoint is None  # 2.5 s old
+    assert queue.step(20.0, fix(18.5), "f").setpoint is not None
+
+
+def test_progress_comes_once_a_mission_second_and_at_once_when_a_path_is_done(queue):
+    queue.receive(cmd("a", points=[[0, 0, 5], [0, 20, 5]]))
+    queue.receive(cmd("b", points=[[0, 20, 5], [0, 200, 5]]))
+    said = [t for t in np.arange(0.0, 3.0, 0.2)
+            if queue.step(float(t), fix(float(t), e=1.0), "f").progress is not None]
+    assert np.allclose(said, [0.0, 1.0, 2.0])
+    done = queue.step(2.9, fix(2.9, e=19.0), "f")  # at the end of "a", before 3.0: at once
+    assert done.progress is not None and done.progress.done == ["a"]
+    assert done.progress.path_id == "b"

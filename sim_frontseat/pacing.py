@@ -1,0 +1,30 @@
+"""When the clock's owner sends a tick, and the pace it says it keeps.
+
+Ticks keep a wall-time rate whatever the speed, so followers stay in step even when the
+simulation runs behind; each says the pace really kept over the last second or so (mission
+seconds per wall second), which followers run their time at between ticks.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+TICK_PERIOD_WALL_S = 0.05  # 20 Hz wall, whatever the speed
+PACE_TICKS = 20  # the pace is measured over this many ticks (a second)
+PACE_MIN_SPAN_S = 0.1  # wall: below this the pace is not measured yet
+
+
+class TickPacer:
+    def __init__(self, wall_s: float, t_s: float) -> None:
+        self._last_wall_s = wall_s
+        self._marks: deque[tuple[float, float]] = deque([(wall_s, t_s)], maxlen=PACE_TICKS)
+
+    def due(self, wall_s: float, t_s: float) -> tuple[bool, float | None]:
+        """(a tick is due now, the pace to send with it: None before it can be measured)."""
+        if wall_s - self._last_wall_s < TICK_PERIOD_WALL_S:
+            return False, None
+        w0, t0 = self._marks[0]
+        pace = (t_s - t0) / (wall_s - w0) if wall_s - w0 > PACE_MIN_SPAN_S else None
+        self._marks.append((wall_s, t_s))
+        self._last_wall_s = wall_s
+        return True, pace
