@@ -57,10 +57,6 @@ class Latest(Generic[M]):
             value = self._value = await self._sub.next()
         return value
 
-    @property
-    def counters(self):
-        return self._sub.counters
-
 
 class Context:
     """What a running service may use. Built by the runner."""

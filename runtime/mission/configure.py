@@ -33,9 +33,9 @@ def configure_services(launch: LaunchFile, setup: MissionSetup) -> LaunchFile:
         hook = getattr(plugins.load(spec.service), "mission_params", None)
         params: dict[str, Any] = dict(spec.params)
         if hook is not None:
-            crew = MissionSetup.model_validate(
-                {**setup.model_dump(), "crew": [c for c in setup.crew if c != spec.name]})
-            params.update(hook(crew))
+            # Each is told of the others, not of itself.
+            params.update(hook(setup.model_copy(
+                update={"crew": [c for c in setup.crew if c != spec.name]})))
         services.append(spec.model_copy(update={"params": params}))
     return launch.model_copy(update={"services": services})
 

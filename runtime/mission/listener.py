@@ -48,7 +48,6 @@ TRAJECTORY_PERIOD_S = 1.0  # mission time between trajectory rows
 FOLLOWING_SETTLE_M = 30.0  # cross-track counts from this far along each path
 
 
-
 @dataclass
 class Flown:
     """Extremes of the navigation, over every sample heard."""
@@ -214,9 +213,9 @@ class MissionListener:
             coverage=Coverage(survey_pct=round(self.survey_coverage.percent(), 3),
                               final_pct=round(final, 3)),
             limits=FlownLimits(max_vertical_speed=round(self.flown.max_vertical_speed, 4),
-                          min_altitude=None if self.flown.min_altitude is None
-                          else round(self.flown.min_altitude, 3),
-                          max_depth=round(self.flown.max_depth, 3)),
+                               min_altitude=None if self.flown.min_altitude is None
+                               else round(self.flown.min_altitude, 3),
+                               max_depth=round(self.flown.max_depth, 3)),
             timings=Timings(detect_s=det.detect_s if det else None,
                             first_plan_s=planning[0] if planning else None,
                             total_plan_s=round(sum(planning), 4) if planning else None,

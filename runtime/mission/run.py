@@ -131,18 +131,18 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     if record_file is not None:
         launch = with_recorder(launch, record_file)
     setup = mission_setup(launch, scenario, scenario_file, speed, run_dir)
-    timeline_file = Path(setup.file("timeline"))
-    trajectory_file = Path(setup.file("trajectory"))
-    # A new mission: never resume an old one's checkpoint, nor report its files.
-    for old in (Path(setup.file("checkpoint")), timeline_file, trajectory_file):
-        old.unlink(missing_ok=True)
-    log_file = log_file or run_dir / f"{scenario.name}.log"
     try:
         launch = configure_services(launch, setup)
     except plugins.ServiceNotFound as exc:
         claim.release()
         out.write(f"auv run: {exc}\n")
         return EXIT_CONFIG
+    timeline_file = Path(setup.file("timeline"))
+    trajectory_file = Path(setup.file("trajectory"))
+    # A new mission: never resume an old one's checkpoint, nor report its files.
+    for old in (Path(setup.file("checkpoint")), timeline_file, trajectory_file):
+        old.unlink(missing_ok=True)
+    log_file = log_file or run_dir / f"{scenario.name}.log"
     progress = Progress(out)
 
     def echo_problems(name: str, record: dict[str, Any]) -> None:

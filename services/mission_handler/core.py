@@ -128,7 +128,6 @@ class MissionCore:
         self.lost = False  # the frontseat fell back to its idle circle...
         self.lost_at_s: float | None = None  # ...at this mission time
         self.resuming = self.state.handover_t_s is not None and not self.state.mission_done
-        self.holding = False  # the handover's first hold is sent
         self.report: DetectionReport | None = self.state.detection
         self.bathymetry: BathymetryModel | None = None
         self.report_wall_s: float | None = None
@@ -235,7 +234,7 @@ class MissionCore:
             # The bathymetry is retained on the bus, on its way: the first query waits for it
             # as a fresh mission does.
             self._bathymetry_until = now.wall_s + BATHYMETRY_WAIT_S
-        elif not self.holding and self.tail is None:
+        elif self.tail is None:  # the handover's first hold is not sent yet
             if now.nav is None:
                 return
             nav = now.nav
@@ -243,7 +242,6 @@ class MissionCore:
                              depth_m=self.spec.survey.depth, heading_rad=nav.heading_rad)
             self._hold(self.params.first_plan_s * now.speed, now, mode="replace")
             self._waited_from = now.wall_s
-        self.holding = True
         if not state.subareas and state.detection is None:
             if not self._make_subareas(now):
                 # Control is held while the detector works: the path ahead is kept as long as
