@@ -15,7 +15,7 @@ services:
     nice: 10
   - name: follower
     service: follower
-    params: {rate_hz: 5.0, lookahead_m: 25.0}
+    params: {lookahead_m: 25.0}
   - name: mission
     service: mission
     params: {plan_budget_s: 1.0}

@@ -35,6 +35,12 @@ class Clock(ABC):
     def speed(self) -> float:
         """Mission seconds per wall second."""
 
+    @property
+    def compute_speed(self) -> float:
+        """Mission seconds per wall second while a service computes: what a plan or a
+        detection costs the mission (a simulation may run those at the vehicle's speed)."""
+        return self.speed
+
     @abstractmethod
     def now(self) -> float:
         """Mission time, s."""
@@ -104,6 +110,11 @@ class MasterClock(Clock):
         self._t0 = start_s
         self._m0 = monotonic()
         self._seq = 0
+        self._compute_speed: float | None = None
+
+    def set_compute_speed(self, speed: float | None) -> None:
+        """Say (in every tick) how fast mission time runs while a service computes."""
+        self._compute_speed = speed
 
     @property
     def speed(self) -> float:
@@ -115,10 +126,21 @@ class MasterClock(Clock):
     async def sleep_until(self, t_s: float) -> None:
         await asyncio.sleep(max((t_s - self.now()) / self._speed, 0.0))
 
+    @property
+    def compute_speed(self) -> float:
+        return self._compute_speed or self._speed
+
     def rebase(self, t_s: float) -> None:
         """Make `t_s` the mission time now: for an owner that fell behind its own pace."""
         self._t0 = t_s
         self._m0 = self._mono()
+
+    def set_speed(self, speed: float, t_s: float | None = None) -> None:
+        """Run at `speed` from now on, from mission time `t_s` (default: this clock's)."""
+        if speed <= 0:
+            raise ValueError("speed must be positive")
+        self.rebase(self.now() if t_s is None else t_s)
+        self._speed = speed
 
     def tick(self, t_s: float | None = None, paused: bool = False,
              pace: float | None = None) -> ClockTick:
@@ -127,7 +149,8 @@ class MasterClock(Clock):
         self._seq += 1
         t = self.now() if t_s is None else t_s
         speed = self._speed if pace is None else min(max(pace, 1e-3), self._speed)
-        return ClockTick(t_s=max(t, 0.0), speed=speed, seq=self._seq, paused=paused)
+        return ClockTick(t_s=max(t, 0.0), speed=speed, seq=self._seq, paused=paused,
+                         compute_speed=self._compute_speed)
 
 
 class FollowerClock(Clock):
@@ -144,6 +167,7 @@ class FollowerClock(Clock):
     def __init__(self, monotonic: Callable[[], float] = time.monotonic) -> None:
         self._mono = monotonic
         self._speed = 1.0
+        self._compute_speed: float | None = None
         self._anchor_t = 0.0  # the newest tick's time...
         self._anchor_mono = -math.inf  # ...and when it arrived
         self._last_seq = -1
@@ -156,6 +180,10 @@ class FollowerClock(Clock):
     @property
     def speed(self) -> float:
         return self._speed
+
+    @property
+    def compute_speed(self) -> float:
+        return self._compute_speed or self._speed
 
     @property
     def ready(self) -> bool:
@@ -180,6 +208,7 @@ class FollowerClock(Clock):
             self._last_now = -math.inf  # the master's word goes, even backwards
         self._paused = tick.paused
         self._speed = tick.speed
+        self._compute_speed = tick.compute_speed
         self._anchor_t, self._anchor_mono, self._last_seq = tick.t_s, m, tick.seq
         self._ready.set()
         if was_stale:

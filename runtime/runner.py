@@ -190,6 +190,7 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
                          speed=clock.speed)
                 if announce:
                     aux.append(tg.create_task(_warn_unless_ready(ctx, log)))
+                    aux.append(tg.create_task(ctx.computing.renew()))
                 await service.run()
                 log.info("service_finished")
             finally:

@@ -15,8 +15,10 @@ from typing import Any, ClassVar, Generic, TypeVar
 
 from runtime.bus import Bus, Publisher, Queryable, Subscription
 from runtime.clock import Clock
+from runtime.compute import ComputeTracker
 from runtime.log import set_mission_time
 from schemas.base import Message, Model
+from schemas.system import COMPUTE
 from schemas.topic import Policy, QueryTopic, Topic
 
 M = TypeVar("M", bound=Message)
@@ -74,6 +76,10 @@ class Context:
         self._service = service.__name__
         self._on_ready = on_ready
         self.is_ready = False
+        compute = bus.publisher(COMPUTE, service=name)
+        self.computing = ComputeTracker(name, compute.put)
+        """`with ctx.computing("plan"): ...` around heavy work: a simulated clock then runs
+        mission time at the vehicle computer's speed meanwhile."""
 
     def ready(self) -> None:
         """Say that the service has subscribed to what it reads and can serve: only now is it

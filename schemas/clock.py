@@ -14,3 +14,6 @@ class ClockTick(Message):
     speed: float = Field(gt=0, description="mission seconds per wall second (1 is real time)")
     seq: int = Field(ge=0, description="tick counter, to spot a restarted clock")
     paused: bool = Field(False, description="time stands at t_s (the mission has not started)")
+    compute_speed: float | None = Field(
+        None, gt=0, description="mission seconds per wall second while a service computes "
+        "(planning, detection); None: the same as speed")

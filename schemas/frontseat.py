@@ -35,6 +35,14 @@ class FrontseatStatus(Message):
     setpoints_accepted: int = Field(default=0, ge=0)
     setpoints_rejected: int = Field(default=0, ge=0, description="invalid: refused")
     setpoints_clamped: int = Field(default=0, ge=0, description="beyond the envelope: clamped")
+    lockstep_waits: int = Field(
+        default=0, ge=0, description="steps a simulated frontseat held for the backseat's answer")
+    lockstep_wait_s: float = Field(default=0.0, ge=0, description="wall time so held, s")
+    lockstep_lapses: int = Field(
+        default=0, ge=0, description="times the backseat missed the grace and time went on")
+    computing: bool = Field(
+        default=False, description="a simulated frontseat: the backseat computes, so mission "
+        "time runs at the compute speed")
 
 
 EventKind = Literal[

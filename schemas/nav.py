@@ -31,3 +31,6 @@ class Setpoint(Message):
     depth_m: float = Field(description="positive down, m")
     surge_mps: float = Field(ge=0, description="forward speed, m/s")
     source: str = Field(default="", max_length=64, description="who sent it, for the logs")
+    nav_t_s: float | None = Field(
+        default=None, ge=0, description="mission time of the navigation it answers, s: the "
+        "simulated frontseat steps in lockstep with the backseat's answers; None: not known")

@@ -118,3 +118,5 @@ class PathProgress(Message):
     cross_track_m: float = Field(description="signed distance from the path, m; + to starboard")
     queued: int = Field(ge=0, description="paths waiting after this one")
     done: list[str] = Field(default_factory=list, description="ids of paths finished so far")
+    holding: bool = Field(
+        default=False, description="nothing to fly while in control: the follower circles")

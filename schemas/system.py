@@ -6,6 +6,7 @@ topics are in `schemas.topics`.
 from __future__ import annotations
 
 from schemas.clock import ClockTick
+from schemas.compute import ComputeState
 from schemas.health import Health
 from schemas.log import LogRecord
 from schemas.topic import Policy, Topic
@@ -23,8 +24,14 @@ LOG = Topic(
     "log", "auv/{vehicle}/log/{service}", "each service's log records",
     LogRecord, Policy.LOSSLESS, capacity=4096, retained=8,  # a late monitor sees the latest
 )
+# Not retained: a computation that ended long ago says nothing now.
+COMPUTE = Topic(
+    "compute", "auv/{vehicle}/compute/{service}",
+    "each service's computations in progress, on change and renewed every half wall second",
+    ComputeState, Policy.LATEST, capacity=64,
+)
 
 # Liveliness tokens, one per running service that is ready.
 PRESENCE = "auv/{vehicle}/alive/{service}"
 
-SYSTEM_TOPICS: tuple[Topic, ...] = (CLOCK, HEALTH, LOG)
+SYSTEM_TOPICS: tuple[Topic, ...] = (CLOCK, HEALTH, LOG, COMPUTE)

@@ -18,7 +18,7 @@ from schemas.planning import FollowPath, PathProgress, PlanReply, PlanRequest
 from schemas.query import QueryError
 
 # The framework's own topics, listed here with the vehicle's so that tools see every key.
-from schemas.system import CLOCK, HEALTH, LOG, PRESENCE  # noqa: F401 - re-exported
+from schemas.system import CLOCK, COMPUTE, HEALTH, LOG, PRESENCE  # noqa: F401 - re-exported
 from schemas.topic import Policy, QueryTopic, Topic
 
 NAV = Topic(
@@ -78,6 +78,7 @@ TOPICS: dict[str, Topic] = {
     for t in (
         CLOCK, NAV, SETPOINT, FRONTSEAT_STATUS, FRONTSEAT_EVENT, FRONTSEAT_COMMAND, MULTIBEAM,
         DETECTION, BATHYMETRY, FOLLOW_PATH, PATH_PROGRESS, MISSION_STATUS, HEALTH, LOG,
+        COMPUTE,
     )
 }
 QUERIES: dict[str, QueryTopic] = {q.name: q for q in (PLAN,)}

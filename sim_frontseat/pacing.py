@@ -19,6 +19,11 @@ class TickPacer:
         self._last_wall_s = wall_s
         self._marks: deque[tuple[float, float]] = deque([(wall_s, t_s)], maxlen=PACE_TICKS)
 
+    def reset(self, wall_s: float, t_s: float) -> None:
+        """The clock changed its speed: measure the pace afresh from here."""
+        self._marks.clear()
+        self._marks.append((wall_s, t_s))
+
     def due(self, wall_s: float, t_s: float) -> tuple[bool, float | None]:
         """(a tick is due now, the pace to send with it: None before it can be measured)."""
         if wall_s - self._last_wall_s < TICK_PERIOD_WALL_S:

@@ -1,9 +1,12 @@
 """The simulated frontseat as a service: it owns the mission clock and flies the vehicle.
 
-It steps the simulation at a fixed mission-time step, paced to `speed` times real time, and
-publishes the clock, navigation (10 Hz mission time), status, events and multibeam pings;
-it takes setpoints and commands from the backseat. When the vehicle is back on the surface
-it writes the timeline (design 4.4) and the service ends.
+It steps the simulation at a fixed mission-time step, paced to at most `speed` times real
+time, and publishes the clock, navigation (10 Hz mission time), status, events and multibeam
+pings; it takes setpoints and commands from the backseat. Two things hold the pace back, so
+that a busy host never costs the vehicle what the water would not: lockstep with the
+backseat's control loop (`lockstep.py`), and real time (times `compute_factor`) while a
+service computes a plan or a detection. When the vehicle is back on the surface it writes
+the timeline (design 4.4) and the service ends.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from typing import Any
 from pydantic import Field, model_validator
 
 from runtime.clock import MasterClock
+from runtime.compute import ComputeWatch
 from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
@@ -24,9 +28,11 @@ from schemas.base import Model
 from schemas.files import FileError, load_yaml
 from schemas.frontseat import Mode
 from schemas.mission import MissionSetup
+from schemas.nav import Setpoint
 from schemas.scenario import Scenario
 from schemas.topics import (
     CLOCK,
+    COMPUTE,
     FRONTSEAT_COMMAND,
     FRONTSEAT_EVENT,
     FRONTSEAT_STATUS,
@@ -35,6 +41,7 @@ from schemas.topics import (
     SETPOINT,
 )
 from sim_frontseat.inputs import BackseatInputs
+from sim_frontseat.lockstep import Lockstep
 from sim_frontseat.pacing import TICK_PERIOD_WALL_S, TickPacer
 from sim_frontseat.simulation import Simulation
 
@@ -47,7 +54,16 @@ FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the sess
 class FrontseatParams(Model):
     scenario_file: str | None = Field(None, description="scenario YAML (design 4.2)")
     scenario: Scenario | None = Field(None, description="the scenario itself, instead")
-    speed: float = Field(50.0, gt=0, description="speed factor; 1 is real time")
+    speed: float = Field(50.0, gt=0, description="the most mission time may run, in mission "
+                         "seconds per wall second; 1 is real time")
+    compute_factor: float | None = Field(
+        1.0, gt=0, description="while a service computes, mission seconds per wall second "
+        "(1: the vehicle's computer is as fast as this host; 2: half as fast); never above "
+        "`speed`; None: computation runs at `speed` too")
+    lockstep_window_s: float = Field(
+        0.3, ge=0, description="mission s the backseat's answers may trail the navigation")
+    lockstep_grace_s: float = Field(
+        0.25, ge=0, description="wall s a step waits for the backseat's answer; 0: no lockstep")
     timeline: str | None = Field(None, description="where to write the timeline JSON")
     trajectory: str | None = Field(
         None, description="where to write the vehicle's own log: [[t, north, east, depth, "
@@ -72,7 +88,7 @@ class SimFrontseat(Service):
     name = "frontseat"
     Params = FrontseatParams
     owns_clock = True
-    reads = (SETPOINT, FRONTSEAT_COMMAND)
+    reads = (SETPOINT, FRONTSEAT_COMMAND, COMPUTE)
     writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, MULTIBEAM)
 
     @classmethod
@@ -85,19 +101,29 @@ class SimFrontseat(Service):
         scenario = self.params.scenario
         self.sim = Simulation(scenario)
         self.clock = MasterClock(self.params.speed)
+        if self.params.compute_factor:
+            self.clock.set_compute_speed(min(self.params.compute_factor, self.params.speed))
+        self._computing = False
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
         self.rows: list[list[float | None]] = []
         self.inputs = BackseatInputs(self.log)
+        p = self.params
+        self.lockstep = Lockstep(window_s=p.lockstep_window_s, grace_s=p.lockstep_grace_s)
+        self.answered = asyncio.Event()
+        self.computing = ComputeWatch()
         self.setpoints = self.ctx.subscribe(SETPOINT)
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
+        compute = self.ctx.subscribe(COMPUTE)
         self.ctx.ready()
         await self._wait_for_crew()
         self.clock.rebase(0.0)
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
                       legs=len(self.sim.legs))
         try:
-            await run_with_daemons(self._fly(), self.setpoints.feed(self.inputs.on_setpoint),
-                                   commands.feed(self.inputs.on_command))
+            await run_with_daemons(
+                self._fly(), self.setpoints.feed(self._on_setpoint),
+                commands.feed(self.inputs.on_command),
+                compute.feed(lambda st: self.computing.on_state(st, time.monotonic())))
         finally:
             if self.params.trajectory:
                 write_atomically(self.params.trajectory, json.dumps(self.rows) + "\n")
@@ -128,11 +154,53 @@ class SimFrontseat(Service):
         if missing:
             self.log.warning("services_missing", services=missing, waited_s=p.wait_timeout_s)
 
+    def _on_setpoint(self, sp: Setpoint) -> None:
+        self.inputs.on_setpoint(sp)
+        self.lockstep.on_setpoint(sp)
+        if self.lockstep.kept_up(self.sim.t):
+            self.answered.set()
+
     def _status(self):
         status = self.sim.frontseat.status(self.sim.t)
         # Setpoints the bus already refused (garbage, NaN, wrong schema) count as rejected.
         status.setpoints_rejected += self.setpoints.counters.rejected_total
+        lock = self.lockstep
+        status.lockstep_waits, status.lockstep_lapses = lock.waits, lock.lapses
+        status.lockstep_wait_s = round(lock.wait_s, 3)
+        status.computing = self._computing
         return status
+
+    async def _keep_step(self) -> None:
+        """Hold the next step until the backseat has answered, at most the grace (wall)."""
+        sim, lock = self.sim, self.lockstep
+        if lock.grace_s <= 0 or not lock.must_wait(sim.mode, sim.t):
+            return
+        self.answered.clear()
+        started = time.monotonic()
+        try:
+            async with asyncio.timeout(lock.grace_s):
+                await self.answered.wait()
+            answered = True
+        except TimeoutError:
+            answered = False
+        lock.waited(time.monotonic() - started, answered)
+        if not answered:
+            self.log.warning("backseat_lapsed", t_s=round(sim.t, 2), grace_s=lock.grace_s,
+                             answered_t_s=None if math.isinf(lock.answered_s)
+                             else round(lock.answered_s, 2))
+        self.clock.rebase(sim.t + sim.dt_s)  # waited on purpose: not behind
+
+    def _pace(self, pacer: TickPacer) -> None:
+        """Real time (times the compute factor) while any service computes; else `speed`."""
+        p = self.params
+        busy = self.computing.active(time.monotonic()) if p.compute_factor else []
+        if bool(busy) == self._computing:
+            return
+        self._computing = bool(busy)
+        speed = min(p.compute_factor, p.speed) if busy and p.compute_factor else p.speed
+        self.clock.set_speed(speed, t_s=self.sim.t)
+        pacer.reset(time.monotonic(), self.sim.t)
+        self.log.info("compute_pacing", computing=busy, speed=speed, t_s=round(self.sim.t, 2))
 
     async def _fly(self) -> None:
         sim, clock = self.sim, self.clock
@@ -146,7 +214,9 @@ class SimFrontseat(Service):
         pacer = TickPacer(time.monotonic(), sim.t)
         status.put(self._status())
         while sim.mode is not Mode.ENDED:
+            self._pace(pacer)
             await clock.sleep_until(sim.t + sim.dt_s)
+            await self._keep_step()
             behind = clock.now() - (sim.t + sim.dt_s)
             if behind > LAG_WARN_S:
                 self.log.warning("simulation_behind", behind_s=round(behind, 2),

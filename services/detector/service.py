@@ -78,6 +78,8 @@ class Detector(Service):
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
         # Warmed now, while the survey runs, so that detection does not pay for the start.
         async with WorkerPool(1, warm_up=_warm_up, name=self.ctx.name) as pool:
+            # Ready once warm: warming on the survey's time would take the CPU from it.
+            await pool.warmed()
             self.ctx.ready()
             await run_with_daemons(self._detect_after_survey(events, pool),
                                    pings.feed(self._on_ping))
@@ -100,18 +102,18 @@ class Detector(Service):
                 break
         else:
             return  # the bus closed first
-        await pool.warmed()
         await self.ctx.clock.sleep(SURVEY_TAIL_S)
         soundings = self.survey.cut()
         spec = self.params.mission
-        started = time.perf_counter()
-        result = await pool.run(run_detect, soundings, spec, self.params.seed)
-        detect_s = time.perf_counter() - started
-        t = self.ctx.clock.now()
-        report = to_message(result, t, spec.inspection.gap_cell, detect_s)
-        bathymetry = result.bathymetry.model_copy(update={"t_s": t})
-        self.ctx.publisher(BATHYMETRY).put(bathymetry)
-        self.ctx.publisher(DETECTION).put(report)
+        with self.ctx.computing("detect"):
+            started = time.perf_counter()
+            result = await pool.run(run_detect, soundings, spec, self.params.seed)
+            detect_s = time.perf_counter() - started
+            t = self.ctx.clock.now()
+            report = to_message(result, t, spec.inspection.gap_cell, detect_s)
+            bathymetry = result.bathymetry.model_copy(update={"t_s": t})
+            self.ctx.publisher(BATHYMETRY).put(bathymetry)
+            self.ctx.publisher(DETECTION).put(report)
         self.log.info("detection_done", soundings=result.soundings, targets=len(report.targets),
                       gaps=len(report.gaps), detect_s=round(detect_s, 3),
                       stages={k: round(v, 3) for k, v in result.timings.items()})

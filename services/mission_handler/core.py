@@ -51,11 +51,12 @@ FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
 
 @dataclass(frozen=True)
 class Now:
-    """The moment of an input: mission time, the clock's speed (mission s per wall s), the
-    newest navigation and frontseat status heard, and a wall reading (s)."""
+    """The moment of an input: mission time, what computing costs the mission (mission s per
+    wall s while a plan or a detection runs: the clock's compute speed), the newest
+    navigation and frontseat status heard, and a wall reading (s)."""
 
     t_s: float
-    speed: float = 1.0
+    compute_speed: float = 1.0
     nav: NavState | None = None
     frontseat: FrontseatStatus | None = None
     wall_s: float = 0.0
@@ -240,7 +241,7 @@ class MissionCore:
             nav = now.nav
             self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m,
                              depth_m=self.spec.survey.depth, heading_rad=nav.heading_rad)
-            self._hold(self.params.first_plan_s * now.speed, now, mode="replace")
+            self._hold(self.params.first_plan_s * now.compute_speed, now, mode="replace")
             self._waited_from = now.wall_s
         if not state.subareas and state.detection is None:
             if not self._make_subareas(now):
@@ -390,10 +391,10 @@ class MissionCore:
             metres = sum(s.length_m for s in self.sent if s.path_id not in self.done_paths)
         return metres / self.spec.vehicle.speed
 
-    def planning_mission_s(self, speed: float) -> float:
+    def planning_mission_s(self, compute_speed: float) -> float:
         """Mission seconds one query may take: its budget, the smoothing and the messages,
-        at the clock's speed (planning is wall time, the vehicle flies in mission time)."""
-        return (self.params.plan_budget_s + PLAN_OVERHEAD_S) * speed
+        at what computing costs the mission (planning takes wall time)."""
+        return (self.params.plan_budget_s + PLAN_OVERHEAD_S) * compute_speed
 
     def _keep_ahead(self, now: Now) -> None:
         """Before a query, make the path queued ahead of the vehicle last about as long as
@@ -402,7 +403,7 @@ class MissionCore:
         where the vehicle will be when it comes and not at the far end of the hold."""
         if self.tail is None:
             return
-        need_s = self.planning_mission_s(now.speed)
+        need_s = self.planning_mission_s(now.compute_speed)
         ahead_s = self.queued_ahead_s()
         if ahead_s < need_s:
             self._hold(need_s - ahead_s, now)
@@ -446,7 +447,7 @@ class MissionCore:
                 s.status = "pending"  # its paths are about to be replaced
         self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m, depth_m=nav.depth_m,
                          heading_rad=nav.heading_rad)
-        self._hold(self.planning_mission_s(now.speed), now, mode="replace")
+        self._hold(self.planning_mission_s(now.compute_speed), now, mode="replace")
         # The frontseat says the event before its status: only a status newer than the loss
         # can say that control is already back.
         fs = now.frontseat

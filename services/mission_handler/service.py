@@ -89,7 +89,7 @@ class MissionHandler(Service):
 
     def _now(self) -> Now:
         clock = self.ctx.clock
-        return Now(t_s=clock.now(), speed=clock.speed, nav=self.nav.value,
+        return Now(t_s=clock.now(), compute_speed=clock.compute_speed, nav=self.nav.value,
                    frontseat=self.frontseat.value, wall_s=time.monotonic())
 
     async def _handle(self) -> None:

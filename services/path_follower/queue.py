@@ -3,8 +3,8 @@ each guidance step (a setpoint from fresh navigation, progress now and then).
 
 `replace` drops the current path and the queue, `append` queues one after them; a path too
 degenerate to fly is refused and counted done, so that whoever waits for it is not left
-waiting. With nothing to fly, or only stale navigation, it sends nothing: the frontseat's
-setpoint timeout then takes over, by design. Each decision is logged here.
+waiting. With control and nothing to fly it holds a circle of its own (`hold.py`) rather than
+fall silent; without control it sends nothing. Each decision is logged here.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import structlog
 
 from schemas.nav import NavState, Setpoint
 from schemas.planning import FollowPath, PathProgress
+from services.path_follower.hold import HoldParams, OwnHold
 from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
 
@@ -46,8 +47,12 @@ class Active:
 
 
 class PathQueue:
-    def __init__(self, params: LosParams, log: Any = None) -> None:
+    def __init__(self, params: LosParams, log: Any = None,
+                 hold: HoldParams | None = None) -> None:
         self.params = params
+        self.hold_params = hold or HoldParams()
+        self.hold: OwnHold | None = None
+        self.holds = 0  # own holds started
         self.log = log if log is not None else structlog.get_logger()
         self.active: Active | None = None
         self.waiting: deque[FollowPath] = deque()
@@ -56,20 +61,31 @@ class PathQueue:
         self._cross_track_m = 0.0
         self._next_progress_s = 0.0
 
-    def step(self, t_s: float, nav: NavState | None, source: str) -> Step:
-        """One guidance step at mission time t_s, from the newest navigation."""
+    def step(self, t_s: float, nav: NavState | None, source: str,
+             in_control: bool | None = None, surge_mps: float | None = None) -> Step:
+        """One guidance step at mission time t_s, from the newest navigation. `in_control`:
+        whether the frontseat lets the backseat steer now (None: not known, as without a
+        frontseat status); `surge_mps`: the speed of an own hold."""
         active = self.current()
         setpoint = None
         changed = False
-        if active is not None and nav is not None and t_s - nav.t_s <= NAV_STALE_S:
+        fresh = nav is not None and t_s - nav.t_s <= NAV_STALE_S
+        if in_control is False:
+            self.hold = None
+        elif active is not None and fresh:
+            assert nav is not None
             self.flying()
             g = active.los.update(nav.t_s, nav.north_m, nav.east_m)
             self._cross_track_m = g.cross_track_m
             setpoint = Setpoint(t_s=t_s, heading_rad=g.heading_rad, depth_m=g.depth_m,
-                                surge_mps=active.cmd.path.speed_mps, source=source)
+                                surge_mps=active.cmd.path.speed_mps, source=source,
+                                nav_t_s=nav.t_s)
             if g.done:
                 self.finish()
                 changed = True  # said at once: the mission handler waits for it
+        elif in_control and fresh:
+            assert nav is not None
+            setpoint = self._own_hold(t_s, nav, source, surge_mps or nav.surge_mps)
         else:
             self.idle()
         progress = None
@@ -106,6 +122,22 @@ class PathQueue:
     def flying(self) -> None:
         """The active path was flown this step: a later idle spell is worth saying again."""
         self._idle_said = False
+        if self.hold is not None:
+            self.log.info("own_hold_ended", path_id=self.active.path_id if self.active else None)
+            self.hold = None
+
+    def _own_hold(self, t_s: float, nav: NavState, source: str, surge_mps: float) -> Setpoint:
+        """In control with nothing to fly: circle where the vehicle is, and say so once."""
+        if self.hold is None:
+            self.hold = OwnHold(nav, self.hold_params)
+            self.holds += 1
+            self.log.warning("own_hold", t_s=round(t_s, 2),
+                             reason="queue ran dry" if self.done else "nothing to fly yet",
+                             depth_m=round(self.hold.depth_m, 1),
+                             center=[round(c, 1) for c in self.hold.center])
+        heading, depth = self.hold.command(nav)
+        return Setpoint(t_s=t_s, heading_rad=heading, depth_m=depth, surge_mps=surge_mps,
+                        source=source, nav_t_s=nav.t_s)
 
     def finish(self) -> None:
         """The active path is flown to its end; the next one, if any, becomes active."""
@@ -131,4 +163,5 @@ class PathQueue:
             cross_track_m=cross_track_m if a else 0.0,
             queued=len(self.waiting),
             done=self.done[-DONE_SHOWN:],
+            holding=self.hold is not None,
         )

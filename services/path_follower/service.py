@@ -1,52 +1,85 @@
 """The path follower as a service: paths in, setpoints out, progress published.
 
-It flies the current path with integral LOS guidance at a steady rate in mission time;
-`replace` swaps the current path (and drops the queue), `append` queues one after it. With
-nothing to fly it stays silent: the frontseat's setpoint timeout then takes over, by design.
+It answers every navigation fix with a setpoint (integral LOS along the current path), and
+each setpoint says which fix it answers, so that a simulated frontseat can keep in lockstep
+with it. `replace` swaps the current path (and drops the queue), `append` queues one after
+it. While the frontseat gives it control and it has nothing to fly, it holds a circle of its
+own; without control it sends nothing.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import Field
 
-from runtime.service import Latest, Service
+from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
+from schemas.frontseat import FrontseatStatus, Mode
+from schemas.mission import MissionSetup
 from schemas.nav import NavState
-from schemas.topics import FOLLOW_PATH, NAV, PATH_PROGRESS, SETPOINT
+from schemas.topics import FOLLOW_PATH, FRONTSEAT_STATUS, NAV, PATH_PROGRESS, SETPOINT
+from services.path_follower.hold import HoldParams
 from services.path_follower.los import LosParams
 from services.path_follower.queue import PathQueue
 
+IN_CONTROL = (Mode.HANDOVER, Mode.BACKSEAT)
+
 
 class FollowerParams(Model):
-    rate_hz: float = Field(5.0, gt=0, le=50, description="setpoints per mission second")
     lookahead_m: float = Field(25.0, gt=0)
     integral_gain: float = Field(0.3, ge=0)
     acceptance_m: float = Field(5.0, gt=0)
+    hold_radius_m: float = Field(30.0, gt=0, description="the own hold's circle")
+    min_altitude_m: float = Field(5.0, ge=0, description="the own hold keeps above this")
+    max_depth_m: float = Field(100.0, gt=0)
+    speed_mps: float | None = Field(None, gt=0, description="the own hold's; None: as now")
 
 
 class PathFollower(Service):
     name = "follower"
     Params = FollowerParams
-    reads = (NAV, FOLLOW_PATH)
+    reads = (NAV, FOLLOW_PATH, FRONTSEAT_STATUS)
     writes = (SETPOINT, PATH_PROGRESS)
+
+    @classmethod
+    def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
+        v = setup.spec.vehicle
+        return {"hold_radius_m": 2.0 * v.min_turn_radius, "min_altitude_m": v.min_altitude,
+                "max_depth_m": v.max_depth, "speed_mps": v.speed}
 
     async def run(self) -> None:
         p = self.params
-        self.paths = PathQueue(LosParams(lookahead_m=p.lookahead_m,
-                                         integral_gain=p.integral_gain,
-                                         acceptance_m=p.acceptance_m), self.log)
-        nav = self.ctx.latest(NAV)
+        self.paths = PathQueue(
+            LosParams(lookahead_m=p.lookahead_m, integral_gain=p.integral_gain,
+                      acceptance_m=p.acceptance_m), self.log,
+            HoldParams(radius_m=p.hold_radius_m, min_altitude_m=p.min_altitude_m,
+                       max_depth_m=p.max_depth_m))
+        self.nav: NavState | None = None
+        self.mode: Mode | None = None
+        self.setpoints = self.ctx.publisher(SETPOINT)
+        self.progress = self.ctx.publisher(PATH_PROGRESS)
+        navs = self.ctx.subscribe(NAV)
         commands = self.ctx.subscribe(FOLLOW_PATH)
+        status = self.ctx.subscribe(FRONTSEAT_STATUS)
         self.ctx.ready()
-        await run_with_daemons(self._guide(nav), commands.feed(self.paths.receive))
+        await run_with_daemons(navs.feed(self._on_nav), commands.feed(self.paths.receive),
+                               status.feed(self._on_status))
 
-    async def _guide(self, navs: Latest[NavState]) -> None:
-        setpoints = self.ctx.publisher(SETPOINT)
-        progress = self.ctx.publisher(PATH_PROGRESS)
-        async for t in self.ctx.clock.every(1.0 / self.params.rate_hz):
-            step = self.paths.step(t, navs.value, self.ctx.name)
-            if step.setpoint is not None:
-                setpoints.put(step.setpoint)
-            if step.progress is not None:
-                progress.put(step.progress)
+    def _on_nav(self, nav: NavState) -> None:
+        self.nav = nav
+        self._answer(nav)
+
+    def _on_status(self, status: FrontseatStatus) -> None:
+        was, self.mode = self.mode, status.mode
+        if self.mode in IN_CONTROL and was not in IN_CONTROL and self.nav is not None:
+            self._answer(self.nav)  # given control: answer now, not at the next fix
+
+    def _answer(self, nav: NavState) -> None:
+        in_control = None if self.mode is None else self.mode in IN_CONTROL
+        step = self.paths.step(nav.t_s, nav, self.ctx.name, in_control, self.params.speed_mps)
+        if step.setpoint is not None:
+            self.setpoints.put(step.setpoint)
+        if step.progress is not None:
+            self.progress.put(step.progress)

@@ -72,9 +72,10 @@ class Planner(Service):
 
         async def handle(request: PlanRequest) -> PlanReply:
             nonlocal answered, failed
-            started = time.perf_counter()
-            out = await pool.run(solve, request, p.margin_m, p.smooth, p.smooth_time_s)
-            planning_s = time.perf_counter() - started
+            with self.ctx.computing("plan"):
+                started = time.perf_counter()
+                out = await pool.run(solve, request, p.margin_m, p.smooth, p.smooth_time_s)
+                planning_s = time.perf_counter() - started
             if "error" in out:
                 failed += 1
                 self.ctx.detail = f"{answered} planned, {failed} refused"
@@ -91,8 +92,9 @@ class Planner(Service):
                              planning_s=planning_s, length_m=out["length_m"],
                              note=out["note"][:500])
 
-        # Ready while the workers still warm up: a query that comes meanwhile waits behind the
-        # warm-up in the pool instead of finding nobody there.
+        # Ready once warm: the mission starts only then, so the warm-up takes no CPU from it
+        # and the first query does not wait behind it.
         async with WorkerPool(p.workers, warm_up=warm_up, name=self.ctx.name) as pool:
+            await pool.warmed()
             self.ctx.ready()
             await queries.serve(handle, concurrency=p.workers + p.queue)

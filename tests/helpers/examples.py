@@ -9,6 +9,7 @@ import numpy as np
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
 from schemas.clock import ClockTick
+from schemas.compute import ComputeState
 from schemas.detection import CoverageGap, DetectedTarget, DetectionReport
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, Mode
 from schemas.health import Health, TopicCounters
@@ -39,7 +40,8 @@ _LIMITS = VehicleLimits(speed_mps=1.5, min_turn_radius_m=15, max_vertical_speed_
                         min_altitude_m=4, max_depth_m=100)
 
 EXAMPLES: dict[type[Message], Callable[[], Message]] = {
-    ClockTick: lambda: ClockTick(t_s=101.25, speed=50.0, seq=9),
+    ClockTick: lambda: ClockTick(t_s=101.25, speed=50.0, seq=9, compute_speed=1.0),
+    ComputeState: lambda: ComputeState(service="planner", jobs=1, what="plan", lease_s=2.0),
     NavState: lambda: NavState(
         t_s=3.5, north_m=-12.25, east_m=400.5, depth_m=10.1, altitude_m=34.9,
         heading_rad=1.25, surge_mps=1.49, depth_rate_mps=-0.05, yaw_rate_rps=0.01,

@@ -42,7 +42,7 @@ def nav(n=0.0, e=0.0, depth=10.0, heading=0.0, t=900.0) -> NavState:
 def now(t=900.0, speed=50.0, wall=0.0, mode: Mode | None = Mode.BACKSEAT, **nav_kw) -> Now:
     status = None if mode is None else FrontseatStatus(
         t_s=t, mode=mode, mode_since_s=0.0, mission_timeout_s=7200.0)
-    return Now(t_s=t, speed=speed, nav=nav(t=t, **nav_kw), frontseat=status, wall_s=wall)
+    return Now(t_s=t, compute_speed=speed, nav=nav(t=t, **nav_kw), frontseat=status, wall_s=wall)
 
 
 def event(kind: str, t=900.0, mode=Mode.HANDOVER) -> FrontseatEvent:
@@ -136,7 +136,7 @@ def test_at_the_handover_it_holds_control_straight_ahead_at_survey_depth():
 
 def test_without_navigation_the_hold_waits_for_the_first_fix():
     c = core()
-    out = c.on_event(event("handover"), Now(t_s=900.0, speed=50.0))
+    out = c.on_event(event("handover"), Now(t_s=900.0, compute_speed=50.0))
     assert paths(out) == []
     assert paths(c.on_tick(now())) != []
 
@@ -326,7 +326,7 @@ def test_no_control_request_when_a_newer_status_says_backseat_again():
     c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER), now(t=950.0))
     c.lost = True
     c.job = None
-    out = c.on_tick(Now(t_s=951.0, speed=50.0, nav=nav(t=951.0), frontseat=FrontseatStatus(
+    out = c.on_tick(Now(t_s=951.0, compute_speed=50.0, nav=nav(t=951.0), frontseat=FrontseatStatus(
         t_s=951.0, mode=Mode.BACKSEAT, mode_since_s=950.5, mission_timeout_s=7200.0)))
     assert commands(out) == [] and paths(out)[0].mode == "replace"
 
@@ -368,7 +368,7 @@ def test_a_restarted_handler_takes_back_control_and_plans_what_is_left():
     saved = MissionCheckpoint.model_validate_json(c.state.model_dump_json())
     again = core(saved)
     assert again.resuming
-    assert again.on_tick(Now(t_s=1001.0, speed=50.0)) == []  # no navigation yet
+    assert again.on_tick(Now(t_s=1001.0, compute_speed=50.0)) == []  # no navigation yet
     out = again.on_tick(now(mode=Mode.LOITER, n=70.0, e=80.0))
     assert paths(out)[0].mode == "replace"
     assert commands(out)[0].kind == "request_control"

@@ -1,0 +1,54 @@
+"""The follower's own hold, for when it has control and nothing to fly: a circle of its own.
+
+A healthy backseat never falls silent: when the queue runs dry (or, at the handover, before
+the first path comes), the follower circles where the vehicle is, to starboard, at a depth
+that keeps the seabed at least `min_altitude_m + margin_m` below, and says so. The circle is
+flown by aiming at the point an eighth of a turn ahead round it, which converges from in or out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from schemas.nav import NavState
+
+ALTITUDE_MARGIN_M = 2.0
+
+
+@dataclass(frozen=True)
+class HoldParams:
+    radius_m: float = 30.0
+    min_altitude_m: float = 5.0
+    max_depth_m: float = 100.0
+
+
+class OwnHold:
+    """A circle started from one navigation fix; `command(nav)` is (heading, depth)."""
+
+    def __init__(self, nav: NavState, params: HoldParams) -> None:
+        self.p = params
+        r = params.radius_m
+        # Starboard of the vehicle: it turns in the way it is already going.
+        self.center = (nav.north_m - r * math.sin(nav.heading_rad),
+                       nav.east_m + r * math.cos(nav.heading_rad))
+        self.depth_m = min(nav.depth_m, params.max_depth_m)
+
+    def command(self, nav: NavState) -> tuple[float, float]:
+        r = self.p.radius_m
+        dn, de = nav.north_m - self.center[0], nav.east_m - self.center[1]
+        angle = math.atan2(de, dn)  # where the vehicle is round the centre
+        dist = math.hypot(dn, de)
+        # Aim at the circle an eighth of a turn ahead, clockwise: from far out, at the circle.
+        lead = math.pi / 4
+        aim_n = self.center[0] + r * math.cos(angle + lead)
+        aim_e = self.center[1] + r * math.sin(angle + lead)
+        if dist < 1e-6:
+            aim_n, aim_e = self.center[0] + r, self.center[1]
+        heading = math.atan2(aim_e - nav.east_m, aim_n - nav.north_m) % (2 * math.pi)
+        depth = self.depth_m
+        if nav.altitude_m is not None:
+            # Never closer to the seabed than the floor; shallower when it rises underneath.
+            floor = nav.depth_m + nav.altitude_m - self.p.min_altitude_m - ALTITUDE_MARGIN_M
+            depth = max(min(depth, floor), 0.0)
+        return heading, depth
