@@ -3,7 +3,8 @@
 A healthy backseat never falls silent: when the queue runs dry (or, at the handover, before
 the first path comes), the follower circles where the vehicle is, to starboard, at a depth
 that keeps the seabed at least `min_altitude_m + margin_m` below, and says so. The circle is
-flown by aiming at the point an eighth of a turn ahead round it, which converges from in or out.
+flown along its clockwise tangent, turned toward the circle by the arctangent of the radial
+error over a lookahead (line-of-sight guidance, with the circle for the line).
 """
 
 from __future__ import annotations
@@ -33,19 +34,15 @@ class OwnHold:
         self.center = (nav.north_m - r * math.sin(nav.heading_rad),
                        nav.east_m + r * math.cos(nav.heading_rad))
         self.depth_m = min(nav.depth_m, params.max_depth_m)
+        self.lookahead_m = max(r / 2.0, 10.0)
 
     def command(self, nav: NavState) -> tuple[float, float]:
         r = self.p.radius_m
         dn, de = nav.north_m - self.center[0], nav.east_m - self.center[1]
-        angle = math.atan2(de, dn)  # where the vehicle is round the centre
-        dist = math.hypot(dn, de)
-        # Aim at the circle an eighth of a turn ahead, clockwise: from far out, at the circle.
-        lead = math.pi / 4
-        aim_n = self.center[0] + r * math.cos(angle + lead)
-        aim_e = self.center[1] + r * math.sin(angle + lead)
-        if dist < 1e-6:
-            aim_n, aim_e = self.center[0] + r, self.center[1]
-        heading = math.atan2(aim_e - nav.east_m, aim_n - nav.north_m) % (2 * math.pi)
+        around = math.atan2(de, dn)  # bearing from the centre to the vehicle
+        outside_m = math.hypot(dn, de) - r
+        # Clockwise, the tangent points a quarter turn past that bearing; outside, turn in.
+        heading = (around + math.pi / 2 + math.atan2(outside_m, self.lookahead_m)) % (2 * math.pi)
         depth = self.depth_m
         if nav.altitude_m is not None:
             # Never closer to the seabed than the floor; shallower when it rises underneath.

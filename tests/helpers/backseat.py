@@ -1,5 +1,6 @@
 """A small backseat for tests: follows the frontseat's clock, records what it says, and sends
-setpoints and commands in mission time."""
+setpoints and commands in mission time. While it holds a setpoint it answers every navigation
+fix, as a real control loop does (and as the frontseat's lockstep waits for)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import asyncio
 import json
 import math
 import subprocess
+from collections.abc import Callable
 from contextlib import AsyncExitStack
 from pathlib import Path
 
@@ -50,11 +52,13 @@ class TestBackseat:
         self.nav: list[NavState] = []
         self.status: FrontseatStatus | None = None
         self._event_seen = asyncio.Event()
+        self._nav_seen = asyncio.Event()
+        self._answer: Callable[[NavState], None] | None = None
         self._setpoints = bus.publisher(SETPOINT)
         self._commands = bus.publisher(FRONTSEAT_COMMAND)
         self._ticks = bus.subscribe(CLOCK)
         self._feeds = [(bus.subscribe(FRONTSEAT_EVENT), self._on_event),
-                       (bus.subscribe(NAV), self.nav.append),
+                       (bus.subscribe(NAV), self._on_nav),
                        (bus.subscribe(FRONTSEAT_STATUS), self._on_status)]
         self._stack = AsyncExitStack()
 
@@ -72,6 +76,12 @@ class TestBackseat:
     def _on_event(self, ev: FrontseatEvent) -> None:
         self.events.append(ev)
         self._event_seen.set()
+
+    def _on_nav(self, nav: NavState) -> None:
+        self.nav.append(nav)
+        self._nav_seen.set()
+        if self._answer is not None:
+            self._answer(nav)
 
     def _on_status(self, st: FrontseatStatus) -> None:
         self.status = st
@@ -99,17 +109,30 @@ class TestBackseat:
         return await asyncio.wait_for(seen(), timeout_s)
 
     def setpoint(self, heading_deg: float, depth_m: float, surge_mps: float) -> None:
+        """One setpoint, answering the newest navigation heard."""
+        answers = self.nav[-1].t_s if self.nav else None
         self._setpoints.put(Setpoint(t_s=self.clock.now(), heading_rad=math.radians(heading_deg),
-                                     depth_m=depth_m, surge_mps=surge_mps, source="test"))
+                                     depth_m=depth_m, surge_mps=surge_mps, source="test",
+                                     nav_t_s=answers))
 
     async def hold(self, heading_deg: float, depth_m: float, surge_mps: float,
-                   for_s: float, rate_hz: float = 2.0) -> None:
-        """Send the same setpoint at `rate_hz` for `for_s` mission seconds."""
-        end = self.clock.now() + for_s
-        async for _ in self.clock.every(1.0 / rate_hz):
-            if self.clock.now() >= end:
-                return
-            self.setpoint(heading_deg, depth_m, surge_mps)
+                   for_s: float) -> None:
+        """Answer every navigation fix with the same setpoint for `for_s` mission seconds."""
+        await self.answer(lambda _nav: self.setpoint(heading_deg, depth_m, surge_mps), for_s)
+
+    async def answer(self, send: Callable[[NavState], None], for_s: float) -> None:
+        """Call `send` with every navigation fix (and the newest now) for `for_s` mission
+        seconds: the backseat's control loop."""
+        if self.nav:
+            send(self.nav[-1])
+        self._answer = send
+        try:
+            end = (self.nav[-1].t_s if self.nav else self.clock.now()) + for_s
+            while not self.nav or self.nav[-1].t_s < end:
+                self._nav_seen.clear()
+                await self._nav_seen.wait()
+        finally:
+            self._answer = None
 
     def command(self, kind: str, reason: str = "test") -> None:
         self._commands.put(FrontseatCommand(t_s=self.clock.now(), kind=kind, reason=reason))

@@ -32,9 +32,9 @@ def small(**frontseat) -> Scenario:
         "seabed": {"depth": 30.0, "hills": [{"center": [60, 90], "height": 6, "sigma": 30}]},
         "survey": {"area": [[0, 0], [0, 60], [120, 60], [120, 0]], "depth": 6.0,
                    "lane_spacing": 60.0},
-        # A setpoint timeout of 6 s is 120 ms of wall time at speed 50: more than a loaded
-        # machine's pause of the test's own backseat, which 2 s (40 ms) was not.
-        "frontseat": {"handover_deadline": 5.0, "setpoint_timeout": 6.0,
+        # 2 s is 40 ms of wall time at speed 50: a loaded machine's pause of the test's own
+        # backseat is longer, and the frontseat's lockstep waits for it.
+        "frontseat": {"handover_deadline": 5.0, "setpoint_timeout": 2.0,
                       "mission_timeout": 600.0, **frontseat},
     })
 
@@ -104,7 +104,7 @@ async def test_silence_mid_way_gives_loiter_and_a_request_gives_control_back(
         last_sent = bs.clock.now()
         timeout = await bs.wait_event("setpoint_timeout", timeout_s=20)
         assert timeout.mode is Mode.LOITER
-        assert timeout.t_s - last_sent == pytest.approx(6.0, abs=0.7)
+        assert timeout.t_s - last_sent == pytest.approx(2.0, abs=0.7)
         await bs.clock.sleep(10.0)
         before = len(bs.events)
         bs.command("request_control")
@@ -127,11 +127,11 @@ async def test_bad_setpoints_never_break_the_envelope(procs, endpoint, client: B
         bs.setpoint(90.0, 6.0, 1.5)
         await bs.wait_event("control_granted", timeout_s=10)
         # Dive far below the seabed, too fast, over the hill; with NaN in between.
-        async for _ in bs.clock.every(0.5):
+        def bad(_nav) -> None:
             client.session.put(key, nan, encoding=encoding_of(Setpoint))
             bs.setpoint(90.0, 500.0, 9.0)
-            if bs.clock.now() > bs.events[-1].t_s + 150:
-                break
+
+        await bs.answer(bad, for_s=150.0)
         status = bs.status
     assert status is not None
     assert status.setpoints_rejected >= 100 and status.setpoints_clamped >= 100

@@ -106,3 +106,28 @@ def test_a_paused_clock_stands_still_then_runs_from_where_it_stood():
     mono.t += 1.0
     assert follower.now() == pytest.approx(20.0, abs=1e-6)
     assert follower.resets == 0
+
+
+def test_a_master_changes_speed_without_a_jump_in_time():
+    mono = FakeTime()
+    master = MasterClock(50.0, monotonic=mono)
+    mono.t += 2.0
+    assert master.now() == pytest.approx(100.0)
+    master.set_speed(1.0)
+    assert master.now() == pytest.approx(100.0)
+    mono.t += 3.0
+    assert master.now() == pytest.approx(103.0)
+    master.set_speed(50.0, t_s=103.5)  # from the owner's own time
+    mono.t += 0.1
+    assert master.now() == pytest.approx(108.5)
+
+
+def test_followers_learn_what_computing_costs_the_mission():
+    mono = FakeTime()
+    master = MasterClock(50.0, monotonic=mono)
+    follower = FollowerClock(monotonic=mono)
+    follower.observe(master.tick())
+    assert follower.compute_speed == follower.speed == 50.0  # nothing said: as fast
+    master.set_compute_speed(1.0)
+    follower.observe(master.tick())
+    assert (follower.speed, follower.compute_speed) == (50.0, 1.0)
