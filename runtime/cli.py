@@ -155,8 +155,6 @@ def cmd_frontseat(args: argparse.Namespace) -> int:
         scenario = load_yaml(Scenario, args.scenario)
     except FileError as exc:
         return _fail(str(exc))
-    if args.speed <= 0:
-        return _fail(f"--speed must be positive, got {args.speed:g}")
     cls = plugins.load("frontseat")
     params = cls.Params.model_validate(
         {"scenario": scenario, "speed": args.speed, "timeline": args.timeline}
@@ -192,9 +190,6 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from runtime.mission.run import DEFAULT_SCENARIO, run_mission
-
-    if args.speed <= 0:
-        return _fail(f"--speed must be positive, got {args.speed:g}")
     try:
         tls = _tls_files(args)
         security.check_listen(args.listen or [DEFAULT_ENDPOINT], tls)
@@ -209,7 +204,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             plot_file=Path(args.plot) if args.plot else None,
             log_file=Path(args.log) if args.log else None,
             record_file=Path(args.record) if args.record else None,
-            tls=tls))
+            tls=tls, **({"launch_file": Path(args.launch)} if args.launch else {})))
     except FileError as exc:
         return _fail(str(exc))
 
@@ -329,6 +324,15 @@ def cmd_schemas(args: argparse.Namespace) -> int:
     return 0
 
 
+def _speed(text: str) -> float:
+    from runtime.clock import parse_speed
+
+    try:
+        return parse_speed(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="auv", description="auv-backseat: AUV backseat runtime")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -336,14 +340,17 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="fly a whole simulated mission and report on it")
     r.add_argument("--scenario", metavar="FILE",
                    help="scenario YAML (default scenarios/paper-wreck.yaml, the paper's)")
-    r.add_argument("--speed", type=float, default=50.0, metavar="K",
-                   help="simulation speed factor (default 50; 1 is real time)")
+    r.add_argument("--speed", type=_speed, default=50.0, metavar="K|max",
+                   help="the most the mission clock may run, as a factor of real time "
+                   "(default 50; 1 is real time; max: as fast as the lockstep allows)")
     r.add_argument("--report", metavar="FILE", help="write the mission report (JSON) here")
     r.add_argument("--plot", metavar="FILE", help="draw the mission map (PNG) here")
     r.add_argument("--log", metavar="FILE", help="the services' logs (default beside the report)")
     r.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help=f"where the router listens, repeatable (default {DEFAULT_ENDPOINT})")
     r.add_argument("--record", metavar="FILE.mcap", help="record every message into MCAP")
+    r.add_argument("--launch", metavar="FILE", help="the vehicle's services and their settings "
+                   "(default launch/default.yaml)")
     r.add_argument("--tls-cert", metavar="PEM", help="certificate, for a tls/ --listen")
     r.add_argument("--tls-key", metavar="PEM", help="its private key")
     r.add_argument("--tls-ca", metavar="PEM",
@@ -375,8 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("frontseat", help="run the simulated frontseat until it is back on the "
                        "surface")
     f.add_argument("--scenario", required=True, metavar="FILE", help="scenario YAML")
-    f.add_argument("--speed", type=float, default=50.0, metavar="K",
-                   help="simulation speed factor (default 50; 1 is real time)")
+    f.add_argument("--speed", type=_speed, default=50.0, metavar="K|max",
+                   help="the most the mission clock may run (default 50; 1 is real time)")
     f.add_argument("--timeline", metavar="FILE", help="write the mode changes here as JSON")
     f.add_argument("--connect", action="append", metavar="ENDPOINT",
                    help="join this router instead of opening one; repeatable")

@@ -23,6 +23,25 @@ MAX_EXTRAPOLATION_S = 2.0
 SLEEP_SLICE_S = 0.25
 # A tick this far (mission s) ahead of the estimate means the master's time jumped.
 RESET_THRESHOLD_S = 1.0
+# `--speed max`: a limit no host reaches, so that only the owner's lockstep holds time back.
+SPEED_MAX = 10_000.0
+
+
+def parse_speed(text: str) -> float:
+    """A speed from the command line: a positive factor of real time, or `max`."""
+    if text.strip().lower() == "max":
+        return SPEED_MAX
+    try:
+        speed = float(text)
+    except ValueError:
+        raise ValueError(f"--speed takes a positive number or max, got {text!r}") from None
+    if not speed > 0 or not math.isfinite(speed):
+        raise ValueError(f"--speed must be positive, got {text}")
+    return min(speed, SPEED_MAX)
+
+
+def speed_text(speed: float) -> str:
+    return "max" if speed >= SPEED_MAX else f"{speed:g}"
 
 
 class Clock(ABC):

@@ -40,6 +40,9 @@ class FrontseatStatus(Message):
     lockstep_wait_s: float = Field(default=0.0, ge=0, description="wall time so held, s")
     lockstep_lapses: int = Field(
         default=0, ge=0, description="times the backseat missed the grace and time went on")
+    real_time_factor: float | None = Field(
+        default=None, ge=0, description="a simulated frontseat: mission s per wall s achieved "
+        "since the dive")
     computing: bool = Field(
         default=False, description="a simulated frontseat: the backseat computes, so mission "
         "time runs at the compute speed")

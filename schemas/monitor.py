@@ -78,6 +78,11 @@ class MonitorSnapshot(Model):
     mode: Mode | None = None
     mode_since_s: float | None = None
     t_s: float | None = Field(None, description="mission time, from the frontseat")
+    real_time_factor: float | None = Field(None, description="mission s per wall s, so far")
+    lockstep_waits: int = Field(0, description="steps the frontseat held for the backseat")
+    lockstep_wait_s: float = Field(0.0, description="wall time so held, s")
+    lockstep_lapses: int = Field(0, description="times the backseat missed the grace")
+    computing: bool = Field(False, description="a service computes: time runs at real time")
     nav: NavView | None = None
     mission: MissionView | None = None
     targets: list[TargetView] = Field(default_factory=list)

@@ -63,7 +63,12 @@ class Timings(Model):
     first_plan_s: float | None
     total_plan_s: float | None
     wall_s: float
-    speed: float
+    speed: float = Field(description="the most the clock might run (10000: `--speed max`)")
+    real_time_factor: float | None = Field(
+        None, description="mission s per wall s achieved, from the dive to the surface")
+    lockstep_waits: int = Field(0, ge=0, description="steps held for the backseat's answer")
+    lockstep_wait_s: float = Field(0.0, ge=0, description="wall time so held, s")
+    lockstep_lapses: int = Field(0, ge=0, description="graces missed: time went on")
 
 
 class Following(Model):

@@ -19,7 +19,7 @@ from typing import Any
 
 from pydantic import Field, model_validator
 
-from runtime.clock import MasterClock
+from runtime.clock import SPEED_MAX, MasterClock
 from runtime.compute import ComputeWatch
 from runtime.files import write_atomically
 from runtime.service import Service
@@ -104,6 +104,7 @@ class SimFrontseat(Service):
         if self.params.compute_factor:
             self.clock.set_compute_speed(min(self.params.compute_factor, self.params.speed))
         self._computing = False
+        self._started_wall = time.monotonic()
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
         self.rows: list[list[float | None]] = []
         self.inputs = BackseatInputs(self.log)
@@ -117,6 +118,7 @@ class SimFrontseat(Service):
         self.ctx.ready()
         await self._wait_for_crew()
         self.clock.rebase(0.0)
+        self._started_wall = time.monotonic()
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
                       legs=len(self.sim.legs))
         try:
@@ -168,6 +170,11 @@ class SimFrontseat(Service):
         status.lockstep_waits, status.lockstep_lapses = lock.waits, lock.lapses
         status.lockstep_wait_s = round(lock.wait_s, 3)
         status.computing = self._computing
+        wall = time.monotonic() - self._started_wall
+        status.real_time_factor = round(self.sim.t / wall, 2) if wall > 0.5 else None
+        self.ctx.detail = (f"x{status.real_time_factor or 0:g} of real time; lockstep "
+                           f"{lock.waits} waits, {lock.wait_s:.1f} s, {lock.lapses} lapses"
+                           f"{'; computing' if self._computing else ''}")
         return status
 
     async def _keep_step(self) -> None:
@@ -219,8 +226,11 @@ class SimFrontseat(Service):
             await self._keep_step()
             behind = clock.now() - (sim.t + sim.dt_s)
             if behind > LAG_WARN_S:
-                self.log.warning("simulation_behind", behind_s=round(behind, 2),
-                                 speed=clock.speed)
+                # The speed is a limit, not a promise: a host that cannot keep it is said (as
+                # info: nothing is lost, mission time just runs slower), except at `max`.
+                if clock.speed < SPEED_MAX:
+                    self.log.info("simulation_behind", behind_s=round(behind, 2),
+                                  speed=clock.speed)
                 clock.rebase(sim.t + sim.dt_s)
             self.inputs.apply(sim)
             step = sim.step()

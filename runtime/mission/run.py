@@ -22,6 +22,7 @@ import structlog
 
 from runtime import plugins, security
 from runtime.bus import Bus, BusConfig, BusError
+from runtime.clock import speed_text
 from runtime.files import write_atomically
 from runtime.launch import Supervisor, attach_hint, local_connect
 from runtime.mission.configure import configure_services, mission_setup, with_recorder
@@ -102,9 +103,12 @@ def summary(report: MissionReport) -> str:
         f"{lim.min_altitude if lim.min_altitude is not None else float('nan'):.2f} m, "
         f"max depth {lim.max_depth:.1f} m",
         f"  time: {report.trajectory[-1][0] if report.trajectory else 0:.0f} s of mission in "
-        f"{tm.wall_s:.0f} s wall (speed {tm.speed:g}); detection "
+        f"{tm.wall_s:.0f} s wall (speed {speed_text(tm.speed)}"
+        f"{f', achieved {tm.real_time_factor:g}' if tm.real_time_factor else ''}); detection "
         f"{tm.detect_s if tm.detect_s is not None else float('nan'):.2f} s, planning "
         f"{tm.total_plan_s if tm.total_plan_s is not None else 0:.2f} s",
+        f"  lockstep: {tm.lockstep_waits} step(s) held for the backseat, "
+        f"{tm.lockstep_wait_s:.2f} s wall in all; {tm.lockstep_lapses} grace(s) missed",
     ]
     return "\n".join(lines)
 
@@ -156,8 +160,8 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
         sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
                          tls=tls, claim=claim)
         attach = sup.connect[0]
-        out.write(f"auv run: {scenario.name} at speed {speed:g}; router {', '.join(listen)}; "
-                  f"logs {log_file}\n  {attach_hint(listen)}\n")
+        out.write(f"auv run: {scenario.name} at speed {speed_text(speed)}; router "
+                  f"{', '.join(listen)}; logs {log_file}\n  {attach_hint(listen)}\n")
         loop = asyncio.get_running_loop()
         stopped: list[str] = []
 

@@ -41,6 +41,8 @@ HOLD_SLACK_S = 20.0  # mission: a hold longer than needed by this much is cut
 MIN_HOLD_M = 20.0
 BATHYMETRY_WAIT_S = 1.0  # wall: published just before the report, on another key
 KEEP_AHEAD_WAIT_S = 0.5  # wall, between looks at the path ahead while detection runs
+EXTEND_MARGIN_S = 10.0  # mission: a late query gets a circle when less than this is ahead
+PLANS_REMEMBERED = 5  # holds are sized for the slowest of the latest queries
 LOST_CONTROL = ("deadline_missed", "setpoint_timeout")
 # Asking the planner again cannot help with these.
 FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
@@ -106,7 +108,8 @@ class Job:
     attempt: int = 1
     path_ids: list[str] = field(default_factory=list)
     reason: str = ""
-    asked: str | None = None  # the request in flight
+    asked: str | None = None  # the request in flight...
+    asked_wall_s: float = 0.0  # ...since this wall time
 
 
 class MissionCore:
@@ -135,6 +138,8 @@ class MissionCore:
         self.job: Job | None = None
         self.seq = 0
         self._last_planning_s = 0.0
+        self.plan_walls: list[float] = []  # wall s from asking to the answer, the latest last
+        self.extended = 0  # hold circles added while a query took long
         self._waited_from = math.inf  # wall s: since when the detection is waited for
         self._bathymetry_until = -math.inf  # wall s: no query before, without bathymetry
         self._out: list[Action] = []
@@ -182,6 +187,7 @@ class MissionCore:
         if job is None or reply.request_id != job.asked:
             return self._advance(now)  # an answer to a question no longer asked
         job.asked = None
+        self._measured(job, now)
         sub = job.sub
         self._last_planning_s = reply.planning_s
         self.log.info("plan_ok", label=sub.label, stage=reply.stage,
@@ -201,6 +207,7 @@ class MissionCore:
         if job is None or request_id != job.asked:
             return self._advance(now)
         job.asked = None
+        self._measured(job, now)
         job.reason = f"planner: {reason}: {detail}"[:500]
         self.log.warning("plan_failed", label=job.sub.label, attempt=job.attempt,
                          reason=reason, detail=detail[:200])
@@ -257,6 +264,7 @@ class MissionCore:
             return
         while True:
             if self.job is not None and self.job.asked is not None:
+                self._extend_hold(now)
                 return  # waiting for the planner
             if self.lost and self.job is None:
                 if now.nav is None:
@@ -323,6 +331,7 @@ class MissionCore:
                 goal=goal, limits=self.limits(), budget_s=self.params.plan_budget_s * job.attempt,
                 seed=self.seq, bathymetry=self.bathymetry, obstacles=self.obstacles())
             job.asked = request.request_id
+            job.asked_wall_s = now.wall_s
             self._out.append(AskPlanner(request))
             return
         sub.status = "planned"
@@ -392,9 +401,44 @@ class MissionCore:
         return metres / self.spec.vehicle.speed
 
     def planning_mission_s(self, compute_speed: float) -> float:
-        """Mission seconds one query may take: its budget, the smoothing and the messages,
-        at what computing costs the mission (planning takes wall time)."""
-        return (self.params.plan_budget_s + PLAN_OVERHEAD_S) * compute_speed
+        """Mission seconds one query may take: its budget, the smoothing and the messages, or
+        the slowest of the latest queries if longer, at what computing costs the mission
+        (planning takes wall time)."""
+        expected = self.params.plan_budget_s + PLAN_OVERHEAD_S
+        return max([expected, *self.plan_walls]) * compute_speed
+
+    def _measured(self, job: Job, now: Now) -> None:
+        self.plan_walls = [*self.plan_walls, max(now.wall_s - job.asked_wall_s, 0.0)][
+            -PLANS_REMEMBERED:]
+
+    def _extend_hold(self, now: Now) -> None:
+        """A query is taking long and the path ahead runs short: add a circle that starts
+        and ends at the tail, heading as it heads, so that the plan asked from there still
+        starts where the path ends."""
+        job = self.job
+        if self.tail is None or self.lost or job is None:
+            return
+        expected_wall = self.planning_mission_s(1.0)
+        if now.wall_s - job.asked_wall_s < 0.9 * expected_wall:
+            return  # not late yet: the path ahead was sized for it
+        if self.queued_ahead_s() >= expected_wall * now.compute_speed + EXTEND_MARGIN_S:
+            return
+        t = self.tail
+        r = 2.0 * self.spec.vehicle.min_turn_radius
+        cn, ce = t.north_m - r * math.sin(t.heading_rad), t.east_m + r * math.cos(t.heading_rad)
+        start = math.atan2(t.east_m - ce, t.north_m - cn)
+        turn = np.linspace(0.0, 2 * math.pi, max(int(2 * math.pi * r), 16) + 1)
+        points = np.column_stack([cn + r * np.cos(start + turn), ce + r * np.sin(start + turn),
+                                  np.full(turn.size, t.depth_m)])
+        points[-1] = (t.north_m, t.east_m, t.depth_m)
+        circle = Route(path_id=self._next_id("hold", "circle"), points=points,
+                       speed_mps=self.spec.vehicle.speed)
+        self._send(circle, "hold", None, now)
+        self.tail = t  # round and back: the tail is where it was, as it was
+        self.extended += 1
+        self.log.info("hold_extended", circle_m=round(circle.length_m, 1),
+                      waited_s=round(now.wall_s - job.asked_wall_s, 2),
+                      ahead_s=round(self.queued_ahead_s(), 1))
 
     def _keep_ahead(self, now: Now) -> None:
         """Before a query, make the path queued ahead of the vehicle last about as long as

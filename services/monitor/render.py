@@ -14,6 +14,10 @@ def render(s: MonitorSnapshot, width: int = 120) -> str:
     since = f" since {_f(s.mode_since_s, '.0f', ' s')}" if s.mode_since_s is not None else ""
     out.append(f"mode {s.mode.value if s.mode else '-':9s}{since}    mission time "
                f"{_f(s.t_s, '.1f', ' s')}")
+    if s.real_time_factor is not None:
+        out.append(f"clock     x{s.real_time_factor:g} of real time   lockstep "
+                   f"{s.lockstep_waits} waits, {s.lockstep_wait_s:.1f} s wall, "
+                   f"{s.lockstep_lapses} lapses{'   computing: real time' if s.computing else ''}")
     n = s.nav
     if n:
         out.append(f"position  N {n.north_m:7.1f} m  E {n.east_m:7.1f} m  depth {n.depth_m:5.1f} m"

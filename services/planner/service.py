@@ -5,6 +5,7 @@ gets a RefuseQuery with the planner's reason, never a crash.
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from typing import Any
@@ -25,6 +26,9 @@ class PlannerParams(Model):
     margin_m: float = Field(1.0, ge=0, description="kept from obstacles, on top of their size")
     smooth: bool = True
     smooth_time_s: float = Field(2.0, gt=0, description="IPOPT's wall-time limit per plan")
+    first_delay_s: float = Field(
+        0.0, ge=0, le=600, description="wall s the first plan takes on top: a slow planner, "
+        "for drills and tests of the handler's holds")
 
 
 def solve(request: PlanRequest, margin_m: float, smooth: bool,
@@ -74,6 +78,8 @@ class Planner(Service):
             nonlocal answered, failed
             with self.ctx.computing("plan"):
                 started = time.perf_counter()
+                if p.first_delay_s and answered + failed == 0:
+                    await asyncio.sleep(p.first_delay_s)  # wall: it stands for computing
                 out = await pool.run(solve, request, p.margin_m, p.smooth, p.smooth_time_s)
                 planning_s = time.perf_counter() - started
             if "error" in out:

@@ -25,14 +25,15 @@ from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
 
 
-def run_auv(scenario: Path, tmp: Path, speed: float = 50,
-            timeout_s: float = 400) -> tuple[subprocess.CompletedProcess, MissionReport]:
+def run_auv(scenario: Path, tmp: Path, speed: float | str = 50, timeout_s: float = 400,
+            launch: Path | None = None) -> tuple[subprocess.CompletedProcess, MissionReport]:
     tmp.mkdir(parents=True, exist_ok=True)
     report = tmp / "report.json"
     res = subprocess.run(
         auv_command("run", "--scenario", str(scenario), "--speed", str(speed), "--report",
                     str(report), "--plot", str(tmp / "map.png"), "--listen",
-                    f"tcp/127.0.0.1:{free_port()}"),
+                    f"tcp/127.0.0.1:{free_port()}",
+                    *(("--launch", str(launch)) if launch else ())),
         cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=timeout_s)
     print(res.stdout[-4000:], res.stderr[-3000:])
     return res, MissionReport.model_validate_json(report.read_text())

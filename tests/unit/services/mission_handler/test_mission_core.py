@@ -39,10 +39,11 @@ def nav(n=0.0, e=0.0, depth=10.0, heading=0.0, t=900.0) -> NavState:
                     heading_rad=heading, surge_mps=1.5, depth_rate_mps=0.0)
 
 
-def now(t=900.0, speed=50.0, wall=0.0, mode: Mode | None = Mode.BACKSEAT, **nav_kw) -> Now:
+def now(t=900.0, compute_speed=50.0, wall=0.0, mode: Mode | None = Mode.BACKSEAT, **nav_kw) -> Now:
     status = None if mode is None else FrontseatStatus(
         t_s=t, mode=mode, mode_since_s=0.0, mission_timeout_s=7200.0)
-    return Now(t_s=t, compute_speed=speed, nav=nav(t=t, **nav_kw), frontseat=status, wall_s=wall)
+    return Now(t_s=t, compute_speed=compute_speed, nav=nav(t=t, **nav_kw), frontseat=status,
+               wall_s=wall)
 
 
 def event(kind: str, t=900.0, mode=Mode.HANDOVER) -> FrontseatEvent:
@@ -192,12 +193,12 @@ def test_the_path_ahead_is_looked_at_every_half_wall_second_of_the_wait():
 @given(speed=st.floats(1.0, 100.0), along=st.floats(0.0, 1.0), first=st.floats(0.2, 8.0))
 def test_after_a_tick_the_queue_lasts_at_least_one_query(speed, along, first):
     c = core(first_plan_s=first)
-    c.on_event(event("handover"), now(speed=speed))
+    c.on_event(event("handover"), now(compute_speed=speed))
     hold = c.sent[-1]
     c.on_progress(PathProgress(t_s=901, path_id=hold.path_id, along_m=along * hold.length_m,
                                length_m=hold.length_m, cross_track_m=0.0, queued=0, done=[]),
-                  now(speed=speed))
-    c.on_tick(now(speed=speed, wall=0.5))
+                  now(compute_speed=speed))
+    c.on_tick(now(compute_speed=speed, wall=0.5))
     need = c.planning_mission_s(speed)
     assert c.queued_ahead_s() >= need - 2.0 / SPEC.vehicle.speed
     # and never far more than that plus the slack, unless the hold was already short
@@ -415,3 +416,50 @@ def test_the_status_says_what_the_vehicle_is_flying_not_what_is_planned():
     assert st.phase is (Phase.INSPECTING if first.kind == "inspect" else Phase.FILLING)
     assert st.planning == c.state.subareas[1].label
     assert (st.subareas_total, st.subareas_done) == (2, 0)
+
+
+# -- a slow planner --------------------------------------------------------------------------
+
+
+def near_the_end(c: MissionCore) -> PathProgress:
+    """The follower, almost at the end of everything queued."""
+    last = c.sent[-1]
+    return PathProgress(t_s=950.0, path_id=last.path_id, along_m=last.length_m - 2.0,
+                        length_m=last.length_m, cross_track_m=0.0, queued=0)
+
+
+def test_a_late_query_gets_a_circle_that_ends_where_the_plan_starts():
+    c, req = planning()
+    expected = c.planning_mission_s(1.0)
+    c.on_progress(near_the_end(c), now(wall=0.0))
+    # On time: nothing added, however often it is looked at.
+    for k in range(8):
+        assert paths(c.on_tick(now(compute_speed=1.0, wall=0.1 * k))) == []
+    out = c.on_tick(now(compute_speed=1.0, wall=expected))
+    (circle,) = paths(out)
+    assert circle.kind == "hold" and circle.mode == "append"
+    pts = circle.path.points
+    start = np.array([req.start.north_m, req.start.east_m, req.start.depth_m])
+    assert np.allclose(pts[0], start, atol=1e-6) and np.allclose(pts[-1], start, atol=1e-6)
+    # It leaves and comes back heading the way the plan starts, and turns no tighter than
+    # the vehicle can.
+    heading = math.atan2(pts[1, 1] - pts[0, 1], pts[1, 0] - pts[0, 0])
+    back = math.atan2(pts[-1, 1] - pts[-2, 1], pts[-1, 0] - pts[-2, 0])
+    for h in (heading, back):
+        assert abs((h - req.start.heading_rad + math.pi) % (2 * math.pi) - math.pi) < 0.1
+    centre = pts[:, :2].mean(axis=0)
+    assert np.linalg.norm(pts[:, :2] - centre, axis=1).min() >= SPEC.vehicle.min_turn_radius
+    # One circle is enough for a while; the answer, when it comes, starts where it ends.
+    assert paths(c.on_tick(now(compute_speed=1.0, wall=expected + 0.1))) == []
+    out = c.on_plan_reply(answer(req), now(compute_speed=1.0, wall=expected + 5.0))
+    transit = paths(out)[0]
+    assert transit.kind == "transit"
+    assert np.allclose(transit.path.points[0], pts[-1], atol=1e-6)
+
+
+def test_holds_are_sized_from_the_planning_times_measured():
+    c, req = planning()
+    before = c.planning_mission_s(1.0)
+    c.on_plan_reply(answer(req), now(wall=before * 3))  # three times slower than expected
+    assert c.planning_mission_s(1.0) == pytest.approx(before * 3)
+    assert c.planning_mission_s(50.0) == pytest.approx(before * 3 * 50.0)

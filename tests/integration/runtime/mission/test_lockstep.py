@@ -1,0 +1,159 @@
+"""Never losing control by accident: whole missions on a busy host, a stopped follower, a
+slow planner, and the same story at every speed."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import os
+import signal
+import subprocess
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+import yaml
+
+from schemas.frontseat import Mode
+from schemas.health import Health
+from schemas.report import MissionReport
+from schemas.topics import FRONTSEAT_EVENT, HEALTH, SETPOINT
+from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
+from tests.helpers.hogs import cpu_hogs
+from tests.integration.runtime.mission.test_mission import run_auv, tiny_scenario
+
+GRACE_S = 0.25  # the frontseat's lockstep grace (its default)
+
+
+def newest(sub):
+    """The newest message a latest-only subscription holds (None: none came)."""
+    out = None
+    while True:
+        try:
+            out = sub.take_nowait()
+        except IndexError:
+            return out
+
+
+def modes(report: MissionReport) -> list[Mode]:
+    return [e.mode for e in report.timeline]
+
+
+@pytest.mark.timeout(420)
+def test_under_two_cpu_hogs_small_box_at_speed_50_never_loiters(tmp_path: Path):
+    with cpu_hogs(2):
+        res, report = run_auv(REPO / "scenarios" / "small-box.yaml", tmp_path, speed=50)
+    assert res.returncode == 0, res.stdout[-2000:]
+    assert report.result == "completed", report.reason
+    assert Mode.LOITER not in modes(report), report.timeline
+    assert report.handover.met
+    assert report.timings.lockstep_lapses == 0
+
+
+@pytest.mark.timeout(300)
+def test_the_same_story_at_speed_10_50_and_max(tmp_path: Path):
+    path, _ = tiny_scenario(tmp_path)
+    speeds = ("10", "50", "max")
+    with ThreadPoolExecutor(len(speeds)) as pool:
+        runs = {s: pool.submit(run_auv, path, tmp_path / f"speed-{s}", speed=s) for s in speeds}
+        reports = {s: run.result()[1] for s, run in runs.items()}
+    base = reports["10"]
+    for speed, report in reports.items():
+        assert report.result == "completed", (speed, report.reason)
+        assert modes(report) == modes(base), (speed, report.timeline)
+        for a, b in zip(report.timeline, base.timeline, strict=True):
+            assert abs(a.t - b.t) <= 0.5, (speed, a, b)
+        assert len(report.targets) == len(base.targets)
+        for t, u in zip(report.targets, base.targets, strict=True):
+            assert math.dist(t.center, u.center) < 0.5
+        assert [p.kind for p in report.plan if p.kind != "transit"] == \
+            [p.kind for p in base.plan if p.kind != "transit"]
+    assert reports["max"].timings.real_time_factor > reports["10"].timings.real_time_factor
+
+
+@pytest.mark.timeout(300)
+def test_a_slow_first_plan_is_held_with_circles_and_control_is_kept(tmp_path: Path):
+    path, _ = tiny_scenario(tmp_path)
+    launch = yaml.safe_load((REPO / "launch" / "default.yaml").read_text())
+    delay_s = 8.0  # wall: at real time while it computes, 12 m of the hold, many times over
+    for svc in launch["services"]:
+        if svc["name"] == "planner":
+            svc["params"] = {**svc.get("params", {}), "first_delay_s": delay_s}
+    launch_file = tmp_path / "slow-planner.yaml"
+    launch_file.write_text(yaml.safe_dump(launch))
+    res, report = run_auv(path, tmp_path / "out", speed=50, launch=launch_file)
+    assert res.returncode == 0, res.stdout[-2000:]
+    assert report.result == "completed", report.reason
+    assert Mode.LOITER not in modes(report), report.timeline
+    assert report.timings.first_plan_s is not None and report.timings.first_plan_s >= delay_s
+    # The hold was extended by a circle that comes back where the first plan starts.
+    circles = [p for p in report.plan if p.kind == "transit" and len(p.path) > 10
+               and math.dist(p.path[0], p.path[-1]) < 1e-3]
+    assert circles, [(p.kind, p.length_m) for p in report.plan]
+    assert all(p.length_m > 2 * math.pi * 20 for p in circles)
+    log = (tmp_path / "out" / "tiny.log").read_text()
+    assert '"event":"hold_extended"' in log
+
+
+@pytest.mark.timeout(240)
+async def test_a_stopped_follower_loses_control_and_gets_it_back_once(tmp_path: Path):
+    path, scenario = tiny_scenario(tmp_path)
+    timeout_s = scenario.frontseat.setpoint_timeout
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    report_file = tmp_path / "report.json"
+    proc = subprocess.Popen(  # noqa: ASYNC220 - started once; the test then waits on the bus
+        auv_command("run", "--scenario", str(path), "--speed", "50", "--report",
+                    str(report_file), "--listen", endpoint),
+        cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, start_new_session=True)
+    bus = None
+    pid = None
+    try:
+        bus = await join_vehicle(endpoint)
+        events = bus.subscribe(FRONTSEAT_EVENT)
+        setpoints = bus.subscribe(SETPOINT)
+        health = bus.subscribe(HEALTH, service="follower")
+        follower: Health = await health.next(timeout_s=60)
+        pid = follower.pid
+        async with asyncio.timeout(200):
+            while (await events.next(timeout_s=120)).kind != "control_granted":
+                pass
+            await asyncio.sleep(1.0)  # wall: well into the backseat's part
+            os.kill(pid, signal.SIGSTOP)
+            stopped_wall = time.monotonic()
+            while (ev := await events.next(timeout_s=60)).kind != "setpoint_timeout":
+                pass
+            lost_wall = time.monotonic() - stopped_wall
+            last_sent = newest(setpoints)
+            os.kill(pid, signal.SIGCONT)
+            after = []
+            while (ev2 := await events.next(timeout_s=120)).mode is not Mode.ENDED:
+                after.append(ev2.kind)
+        await bus.close()
+        bus = None
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if pid is not None:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if bus is not None:
+            await bus.close()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    print(out[-3000:])
+    assert last_sent is not None and last_sent.nav_t_s is not None
+    # In mission time the timeout is the scenario's; in wall time one grace more, at most
+    # (a second of slack for the bus and the host).
+    assert ev.t_s - last_sent.nav_t_s <= timeout_s + 0.5
+    assert lost_wall <= GRACE_S + timeout_s / 50 + 1.0
+    assert after.count("control_granted") == 1, after
+    assert "setpoint_timeout" not in after and "deadline_missed" not in after
+    report = MissionReport.model_validate_json(report_file.read_text())
+    assert report.result == "completed", report.reason
+    assert report.timings.lockstep_lapses >= 1
+    assert json.loads(report.model_dump_json())["timings"]["lockstep_waits"] >= 1
