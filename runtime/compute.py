@@ -43,6 +43,14 @@ class ComputeTracker:
             self._jobs[what] -= 1
             self._send(self.state())
 
+    def hold(self, what: str, busy: bool) -> None:
+        """For work that is not one block of code: say `what` is (or is no longer) under way;
+        said only when it changes."""
+        if bool(self._jobs.get(what)) == busy:
+            return
+        self._jobs[what] = 1 if busy else 0
+        self._send(self.state())
+
     async def renew(self) -> None:
         """Re-send the state while a computation goes on, until cancelled."""
         while True:

@@ -12,6 +12,10 @@ from collections import deque
 TICK_PERIOD_WALL_S = 0.05  # 20 Hz wall, whatever the speed
 PACE_TICKS = 20  # the pace is measured over this many ticks (a second)
 PACE_MIN_SPAN_S = 0.1  # wall: below this the pace is not measured yet
+# Until it is, followers are told at most this: they run their time on at the pace between
+# ticks, and a time that ran ahead holds still until the owner catches up (at `--speed max`
+# the limit itself would send them minutes ahead).
+UNMEASURED_PACE_MAX = 100.0
 
 
 class TickPacer:
@@ -24,12 +28,14 @@ class TickPacer:
         self._marks.clear()
         self._marks.append((wall_s, t_s))
 
-    def due(self, wall_s: float, t_s: float) -> tuple[bool, float | None]:
-        """(a tick is due now, the pace to send with it: None before it can be measured)."""
+    def due(self, wall_s: float, t_s: float, speed: float) -> tuple[bool, float]:
+        """(a tick is due now, the pace to send with it); `speed` is the clock's limit, sent
+        (but no more than UNMEASURED_PACE_MAX) before the pace can be measured."""
         if wall_s - self._last_wall_s < TICK_PERIOD_WALL_S:
             return False, None
         w0, t0 = self._marks[0]
-        pace = (t_s - t0) / (wall_s - w0) if wall_s - w0 > PACE_MIN_SPAN_S else None
+        pace = ((t_s - t0) / (wall_s - w0) if wall_s - w0 > PACE_MIN_SPAN_S
+                else min(speed, UNMEASURED_PACE_MAX))
         self._marks.append((wall_s, t_s))
         self._last_wall_s = wall_s
         return True, pace

@@ -250,7 +250,7 @@ class SimFrontseat(Service):
             if step.events or sim.t >= next_status:
                 status.put(self._status())
                 next_status = sim.t + STATUS_PERIOD_S
-            tick, pace = pacer.due(time.monotonic(), sim.t)
+            tick, pace = pacer.due(time.monotonic(), sim.t, clock.speed)
             if tick:
                 ticks.put(clock.tick(sim.t, pace=pace))
         ticks.put(clock.tick(sim.t))

@@ -389,6 +389,13 @@ class MissionCore:
         self._last_planning_s = 0.0
         return path.path_id
 
+    def awaiting_computation(self) -> bool:
+        """Waiting on the backseat's computing (the detection after the handover, or a plan):
+        the service says so, and a simulated clock runs at the computer's speed meanwhile."""
+        if self.state.handover_t_s is None or self.state.mission_done:
+            return False
+        return not self.state.subareas or (self.job is not None and self.job.asked is not None)
+
     def queued_ahead_s(self) -> float:
         """Mission seconds of path the follower has before it runs dry."""
         ids = [s.path_id for s in self.sent]

@@ -117,6 +117,8 @@ class MissionHandler(Service):
                 case _:
                     raise TypeError(f"the mission handler was handed a {type(item).__name__}")
             self._do(actions)
+            # Waiting for the detector or the planner is the backseat computing, hops included.
+            self.ctx.computing.hold("mission", core.awaiting_computation())
 
     def _do(self, actions: list[Action]) -> None:
         for action in actions:

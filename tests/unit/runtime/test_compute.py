@@ -48,3 +48,15 @@ def test_a_renewal_extends_the_lease():
     watch.on_state(state("planner", 1), wall_s=0.0)
     watch.on_state(state("planner", 1), wall_s=LEASE_WALL_S - 0.1)
     assert watch.active(LEASE_WALL_S + 0.5) == ["planner"]
+
+
+def test_work_held_by_state_is_said_only_when_it_changes():
+    sent: list[ComputeState] = []
+    track = ComputeTracker("mission", sent.append)
+    track.hold("mission", False)
+    assert sent == []
+    track.hold("mission", True)
+    track.hold("mission", True)
+    assert [s.jobs for s in sent] == [1]
+    track.hold("mission", False)
+    assert [s.jobs for s in sent] == [1, 0]

@@ -7,7 +7,6 @@ import math
 import os
 import signal
 import subprocess
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -101,24 +100,6 @@ def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:
     path = tmp / "tiny.yaml"
     path.write_text(yaml.safe_dump(data))
     return path, Scenario.model_validate(data)
-
-
-@pytest.mark.timeout(300)
-def test_the_same_mission_completes_at_speed_10_and_50(tmp_path: Path):
-    path, scenario = tiny_scenario(tmp_path)
-    outs = {speed: tmp_path / f"speed{speed}" for speed in (10, 50)}
-    # Side by side, each with its own router: speed 10 leaves the CPU mostly idle.
-    with ThreadPoolExecutor(2) as pool:
-        runs = {speed: pool.submit(run_auv, path, out, speed=speed)
-                for speed, out in outs.items()}
-        results = {speed: run.result() for speed, run in runs.items()}
-    reports = {}
-    for speed, (res, reports[speed]) in results.items():
-        assert res.returncode == 0
-        check_mission(reports[speed], scenario, outs[speed])
-    slow, fast = reports[10], reports[50]
-    assert len(slow.targets) == len(fast.targets) == 1
-    assert slow.targets[0].center == pytest.approx(fast.targets[0].center, abs=0.5)
 
 
 @pytest.mark.timeout(180)

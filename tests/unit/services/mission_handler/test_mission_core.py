@@ -463,3 +463,18 @@ def test_holds_are_sized_from_the_planning_times_measured():
     c.on_plan_reply(answer(req), now(wall=before * 3))  # three times slower than expected
     assert c.planning_mission_s(1.0) == pytest.approx(before * 3)
     assert c.planning_mission_s(50.0) == pytest.approx(before * 3 * 50.0)
+
+
+def test_the_handler_awaits_computation_from_the_handover_while_it_plans():
+    c = core()
+    assert not c.awaiting_computation()  # the survey: nothing asked of anyone
+    c.on_event(event("handover"), now())
+    assert c.awaiting_computation()  # the detection
+    c.on_bathymetry(flat(), now())
+    (req,) = asks(c.on_detection(report(1, 1), now()))
+    assert c.awaiting_computation()  # a plan
+    out = c.on_plan_reply(answer(req), now())
+    while asks(out):
+        assert c.awaiting_computation()
+        out = c.on_plan_reply(answer(asks(out)[0]), now())
+    assert not c.awaiting_computation()  # all planned: flying
