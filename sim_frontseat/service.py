@@ -42,7 +42,7 @@ from schemas.topics import (
 )
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
-from sim_frontseat.pacing import TICK_PERIOD_WALL_S, TickPacer
+from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
 from sim_frontseat.simulation import Simulation
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
@@ -217,7 +217,7 @@ class SimFrontseat(Service):
         status = self.ctx.publisher(FRONTSEAT_STATUS)
         ticks = self.ctx.publisher(CLOCK)
         next_status = 0.0
-        ticks.put(clock.tick(sim.t))
+        ticks.put(clock.tick(sim.t, pace=min(clock.speed, UNMEASURED_PACE_MAX)))
         pacer = TickPacer(time.monotonic(), sim.t)
         status.put(self._status())
         while sim.mode is not Mode.ENDED:
