@@ -3,9 +3,10 @@ backseat keeps up, so a host too busy to run it never costs the vehicle its cont
 
 While the backseat has control (or is being handed it), each step waits until a setpoint has
 answered navigation no older than `window_s` of mission time, for at most `grace_s` of wall
-time. A backseat that misses the grace has lapsed: time goes on without waiting for it (so a
-dead or stopped backseat still loses control to the setpoint timeout, as in the water) until
-it answers again. Pure: the service does the waiting.
+time. A backseat that misses the grace has lapsed: time goes on without waiting for it, at
+real time (the service's pace), until it answers again or loses control. So a dead or stopped
+backseat still loses control to the setpoint timeout, as in the water, and a starved one has
+the timeout's real seconds to come back, not a fiftieth of them. Pure: the service waits.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ ANSWERING = (Mode.HANDOVER, Mode.BACKSEAT)  # the modes in which the backseat mu
 
 @dataclass
 class Lockstep:
-    window_s: float = 0.3  # mission: how far the answers may trail the navigation
+    window_s: float = 0.0  # mission: how far the answers may trail the navigation
     grace_s: float = 0.25  # wall: how long a step waits for them
     answered_s: float = -math.inf  # the newest navigation time a setpoint answered
     lapsed: bool = False
@@ -40,8 +41,8 @@ class Lockstep:
     def must_wait(self, mode: Mode, nav_t_s: float) -> bool:
         """Whether the next step waits: the backseat is due to answer and has not, and has
         not lapsed. An answer that catches up ends a lapse."""
-        if self.lapsed and self.kept_up(nav_t_s):
-            self.lapsed = False
+        if self.lapsed and (self.kept_up(nav_t_s) or mode not in ANSWERING):
+            self.lapsed = False  # back in step, or control lost: nothing to wait for
         return mode in ANSWERING and not self.lapsed and not self.kept_up(nav_t_s)
 
     def waited(self, wall_s: float, answered: bool) -> None:

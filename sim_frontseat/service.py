@@ -61,7 +61,9 @@ class FrontseatParams(Model):
         "(1: the vehicle's computer is as fast as this host; 2: half as fast); never above "
         "`speed`; None: computation runs at `speed` too")
     lockstep_window_s: float = Field(
-        0.3, ge=0, description="mission s the backseat's answers may trail the navigation")
+        0.0, ge=0, description="mission s the backseat's answers may trail the navigation (0: "
+        "each step waits for the answer to the last fix, so the same answers fly the same "
+        "mission at any speed)")
     lockstep_grace_s: float = Field(
         0.25, ge=0, description="wall s a step waits for the backseat's answer; 0: no lockstep")
     timeline: str | None = Field(None, description="where to write the timeline JSON")
@@ -198,13 +200,17 @@ class SimFrontseat(Service):
         self.clock.rebase(sim.t + sim.dt_s)  # waited on purpose: not behind
 
     def _pace(self, pacer: TickPacer) -> None:
-        """Real time (times the compute factor) while any service computes; else `speed`."""
+        """Real time (times the compute factor) while any service computes or the backseat has
+        lapsed; else `speed`."""
         p = self.params
         busy = self.computing.active(time.monotonic()) if p.compute_factor else []
+        if self.lockstep.lapsed:
+            busy = [*busy, "lapsed backseat"]
         if bool(busy) == self._computing:
             return
         self._computing = bool(busy)
-        speed = min(p.compute_factor, p.speed) if busy and p.compute_factor else p.speed
+        slow = min(p.compute_factor or 1.0, p.speed)
+        speed = slow if busy else p.speed
         self.clock.set_speed(speed, t_s=self.sim.t)
         pacer.reset(time.monotonic(), self.sim.t)
         self.log.info("compute_pacing", computing=busy, speed=speed, t_s=round(self.sim.t, 2))

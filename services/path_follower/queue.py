@@ -129,7 +129,8 @@ class PathQueue:
     def _own_hold(self, t_s: float, nav: NavState, source: str, surge_mps: float) -> Setpoint:
         """In control with nothing to fly: circle where the vehicle is, and say so once."""
         if self.hold is None:
-            self.hold = OwnHold(nav, self.hold_params)
+            # Nothing flown yet (the handover): straight on first, as the vehicle was going.
+            self.hold = OwnHold(nav, self.hold_params, straight=not self.done)
             self.holds += 1
             self.log.warning("own_hold", t_s=round(t_s, 2),
                              reason="queue ran dry" if self.done else "nothing to fly yet",

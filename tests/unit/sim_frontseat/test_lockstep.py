@@ -57,3 +57,13 @@ def test_an_answer_that_trails_by_the_window_lets_the_step_go():
     lock.on_setpoint(answer(99.7))
     assert not lock.must_wait(Mode.HANDOVER, 100.0)
     assert lock.must_wait(Mode.HANDOVER, 100.1)
+
+
+def test_a_lapse_ends_when_control_is_lost():
+    lock = Lockstep()
+    assert lock.must_wait(Mode.BACKSEAT, 50.0)
+    lock.waited(0.25, answered=False)
+    assert lock.lapsed
+    assert not lock.must_wait(Mode.LOITER, 53.0)
+    assert not lock.lapsed  # nothing to wait for: the frontseat flies, at full speed again
+    assert lock.must_wait(Mode.BACKSEAT, 60.0)  # control back: waited for again

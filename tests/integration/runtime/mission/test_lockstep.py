@@ -153,10 +153,10 @@ async def test_a_stopped_follower_loses_control_and_gets_it_back_once(tmp_path: 
             proc.wait()
     print(out[-3000:])
     assert last_sent is not None and last_sent.nav_t_s is not None
-    # In mission time the timeout is the scenario's; in wall time one grace more, at most
-    # (a second of slack for the bus and the host).
+    # In mission time the timeout is the scenario's; in wall time one grace more, then the
+    # timeout at real time (a lapsed backseat is given its real seconds), a second of slack.
     assert ev.t_s - last_sent.nav_t_s <= timeout_s + 0.5
-    assert lost_wall <= GRACE_S + timeout_s / 50 + 1.0
+    assert lost_wall <= GRACE_S + timeout_s + 1.0
     assert after.count("control_granted") == 1, after
     assert "setpoint_timeout" not in after and "deadline_missed" not in after
     report = MissionReport.model_validate_json(report_file.read_text())

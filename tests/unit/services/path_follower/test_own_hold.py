@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from structlog.testing import capture_logs
@@ -94,3 +95,31 @@ def test_without_control_it_sends_nothing_even_with_a_path():
     assert q.step(0.1, nav(t=0.1), "f").setpoint is not None
     q.finish()
     assert q.step(0.2, nav(t=0.2), "f").setpoint is None
+
+
+def test_at_the_handover_it_goes_straight_on_first_then_circles():
+    params = HoldParams(radius_m=30.0, straight_s=20.0)
+    hold = OwnHold(nav(t=100.0, heading=1.0), params, straight=True)
+    for t in (100.0, 110.0, 119.9):
+        assert hold.command(nav(t=t, n=5.0, e=9.0, heading=1.3))[0] == 1.0
+    # Then a circle from where the straight leg ended, to starboard of it.
+    here = nav(t=120.0, n=40.0, e=60.0, heading=1.0)
+    hold.command(here)
+    assert math.dist(hold.center, (40.0, 60.0)) == pytest.approx(30.0)
+    assert hold.center == pytest.approx((40.0 - 30.0 * math.sin(1.0), 60.0 + 30.0 * math.cos(1.0)))
+
+
+def test_the_queue_running_dry_circles_at_once_and_the_handover_goes_straight():
+    q = PathQueue(LosParams())
+    first = q.step(0.0, nav(heading=0.7), "f", in_control=True)
+    assert first.setpoint.heading_rad == 0.7  # nothing flown yet: straight on
+    q.receive(path("a"))
+    q.step(0.1, nav(t=0.1), "f", in_control=True)
+    q.finish()
+    q.step(0.2, nav(t=0.2, heading=0.7), "f", in_control=True)
+    # A circle at once (tangent where the vehicle is): from a point across it, it heads back.
+    assert math.dist(q.hold.center, (0.0, 0.0)) == pytest.approx(q.hold_params.radius_m)
+    across = (2 * q.hold.center[0], 2 * q.hold.center[1])
+    later = q.step(0.3, nav(t=0.3, n=across[0], e=across[1], heading=0.7), "f", in_control=True)
+    assert abs((later.setpoint.heading_rad - (0.7 + math.pi) + math.pi) % (2 * math.pi)
+               - math.pi) < 0.2
