@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast bench lint clean
+.PHONY: install demo test test-fast test-soak bench lint clean
 
 install: $(STAMP)
 
@@ -24,6 +24,10 @@ test: $(STAMP)
 # The unit tests alone: every pure piece, no bus, no process.
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m unit
+
+# Long runs on a loaded host (CPU hogs started by the tests themselves); .ci/run runs them.
+test-soak: $(STAMP)
+	$(BIN)/python -m pytest -m soak
 
 BENCH_STAMP := $(VENV)/.installed-bench
 

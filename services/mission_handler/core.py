@@ -43,6 +43,8 @@ BATHYMETRY_WAIT_S = 1.0  # wall: published just before the report, on another ke
 KEEP_AHEAD_WAIT_S = 0.5  # wall, between looks at the path ahead while detection runs
 EXTEND_MARGIN_S = 10.0  # mission: a late query gets a circle when less than this is ahead
 PLANS_REMEMBERED = 5  # holds are sized for the slowest of the latest queries
+FINAL_APPROACH_S = 8.0  # mission: this close to the end of the last path (the follower
+# calls a path done up to its acceptance radius before the end), "done" is near
 LOST_CONTROL = ("deadline_missed", "setpoint_timeout")
 # Asking the planner again cannot help with these.
 FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
@@ -390,11 +392,16 @@ class MissionCore:
         return path.path_id
 
     def awaiting_computation(self) -> bool:
-        """Waiting on the backseat's computing (the detection after the handover, or a plan):
-        the service says so, and a simulated clock runs at the computer's speed meanwhile."""
+        """Waiting on the backseat's computing (the detection after the handover, or a plan),
+        or about to decide that the mission is done: the service says so, and a simulated
+        clock runs at the computer's speed meanwhile, so the decision costs the mission what
+        it would in the water."""
         if self.state.handover_t_s is None or self.state.mission_done:
             return False
-        return not self.state.subareas or (self.job is not None and self.job.asked is not None)
+        if not self.state.subareas or (self.job is not None and self.job.asked is not None):
+            return True
+        all_planned = all(s.status != "pending" for s in self.state.subareas)
+        return all_planned and self.job is None and self.queued_ahead_s() < FINAL_APPROACH_S
 
     def queued_ahead_s(self) -> float:
         """Mission seconds of path the follower has before it runs dry."""

@@ -478,3 +478,5 @@ def test_the_handler_awaits_computation_from_the_handover_while_it_plans():
         assert c.awaiting_computation()
         out = c.on_plan_reply(answer(asks(out)[0]), now())
     assert not c.awaiting_computation()  # all planned: flying
+    c.on_progress(near_the_end(c), now())
+    assert c.awaiting_computation()  # the end of the last path: "done" is near
