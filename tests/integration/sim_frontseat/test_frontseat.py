@@ -177,7 +177,7 @@ async def test_garbage_on_every_input_topic_is_counted_and_it_flies_on(procs, en
         later = await nav.next(timeout_s=10)
 
 
-async def test_the_same_timeline_at_speed_1_and_50(procs, client: Bus, tmp_path: Path):
+async def test_the_same_timeline_at_speed_2_and_50(procs, client: Bus, tmp_path: Path):
     from tests.conftest import free_port
 
     # about 50 s of mission: dive, one 40 m lane, handover, loiter, surface
@@ -190,7 +190,7 @@ async def test_the_same_timeline_at_speed_1_and_50(procs, client: Bus, tmp_path:
         "frontseat": {"handover_deadline": 3.0, "mission_timeout": 40.0},
     })
     runs = {}
-    for speed in (1, 50):
+    for speed in (2, 50):  # 2: real time's pace, in half the wall time
         ep = f"tcp/127.0.0.1:{free_port()}"
         path = tmp_path / f"timeline-{speed}.json"
         # each frontseat alone, as its own router

@@ -23,6 +23,7 @@ from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_EVENT, HEALTH, SETPOINT
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 from tests.helpers.hogs import cpu_hogs
+from tests.helpers.worlds import random_world
 from tests.integration.runtime.mission.test_mission import check_mission, run_auv, tiny_scenario
 
 GRACE_S = 0.25  # the frontseat's lockstep grace (its default)
@@ -162,3 +163,25 @@ async def test_a_stopped_follower_loses_control_and_gets_it_back_once(tmp_path: 
     assert report.result == "completed", report.reason
     assert report.timings.lockstep_lapses >= 1
     assert json.loads(report.model_dump_json())["timings"]["lockstep_waits"] >= 1
+
+
+WORLDS = range(1000, 1020)  # held out: no code here was tuned on them
+
+
+@pytest.mark.soak
+@pytest.mark.timeout(3000)
+def test_twenty_random_worlds_at_speed_50_never_loiter(tmp_path: Path):
+    """One after another on an otherwise idle machine; every mission ends (completed, or
+    partial with why) and none enters LOITER."""
+    seen = {}
+    for seed in WORLDS:
+        world = random_world(seed)
+        path = tmp_path / f"{world.name}.yaml"
+        path.write_text(yaml.safe_dump(world.model_dump(mode="json")))
+        res, report = run_auv(path, tmp_path / world.name, speed=50, timeout_s=900)
+        seen[seed] = (report.result, [e.t for e in report.timeline if e.mode is Mode.LOITER],
+                      report.timings.lockstep_lapses)
+        print(seed, seen[seed], report.reason)
+        assert (res.returncode == 0) == (report.result == "completed"), (seed, res.returncode)
+    assert all(loiters == [] for _, loiters, _ in seen.values()), seen
+    assert all(result in ("completed", "partial") for result, _, _ in seen.values()), seen

@@ -78,7 +78,8 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
 @pytest.mark.parametrize("scenario_file", SCENARIOS, ids=lambda p: p.stem)
 def test_auv_run_completes_every_scenario(scenario_file: Path, tmp_path: Path):
     scenario = load_yaml(Scenario, scenario_file)
-    res, report = run_auv(scenario_file, tmp_path)
+    # As fast as the lockstep allows: speed 50 and 10 are flown in test_lockstep.
+    res, report = run_auv(scenario_file, tmp_path, speed="max")
     assert res.returncode == 0
     assert report.scenario == scenario.name
     check_mission(report, scenario, tmp_path)
