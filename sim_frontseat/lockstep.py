@@ -23,7 +23,7 @@ ANSWERING = (Mode.HANDOVER, Mode.BACKSEAT)  # the modes in which the backseat mu
 @dataclass
 class Lockstep:
     window_s: float = 0.0  # mission: how far the answers may trail the navigation
-    grace_s: float = 0.25  # wall: how long a step waits for them
+    grace_s: float = 0.5  # wall: how long a step waits for them
     answered_s: float = -math.inf  # the newest navigation time a setpoint answered
     lapsed: bool = False
     waits: int = 0

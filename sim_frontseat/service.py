@@ -65,7 +65,7 @@ class FrontseatParams(Model):
         "each step waits for the answer to the last fix, so the same answers fly the same "
         "mission at any speed)")
     lockstep_grace_s: float = Field(
-        0.25, ge=0, description="wall s a step waits for the backseat's answer; 0: no lockstep")
+        0.5, ge=0, description="wall s a step waits for the backseat's answer; 0: no lockstep")
     timeline: str | None = Field(None, description="where to write the timeline JSON")
     trajectory: str | None = Field(
         None, description="where to write the vehicle's own log: [[t, north, east, depth, "

@@ -10,7 +10,6 @@ import os
 import signal
 import subprocess
 import time
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -26,7 +25,7 @@ from tests.helpers.hogs import cpu_hogs
 from tests.helpers.worlds import random_world
 from tests.integration.runtime.mission.test_mission import check_mission, run_auv, tiny_scenario
 
-GRACE_S = 0.25  # the frontseat's lockstep grace (its default)
+GRACE_S = 0.5  # the frontseat's lockstep grace (its default)
 
 
 def newest(sub):
@@ -56,12 +55,11 @@ def test_under_two_cpu_hogs_small_box_at_speed_50_never_loiters(tmp_path: Path):
 
 @pytest.mark.timeout(300)
 def test_the_same_story_at_speed_10_50_and_max(tmp_path: Path):
-    """Side by side, each with its own router: the same mission, whatever the pace."""
+    """The same mission, whatever the pace: one after another (side by side, three missions
+    on two cores would test the host; the soak suite loads it on purpose)."""
     path, scenario = tiny_scenario(tmp_path)
     speeds = ("10", "50", "max")
-    with ThreadPoolExecutor(len(speeds)) as pool:
-        runs = {s: pool.submit(run_auv, path, tmp_path / f"speed-{s}", speed=s) for s in speeds}
-        results = {s: run.result() for s, run in runs.items()}
+    results = {s: run_auv(path, tmp_path / f"speed-{s}", speed=s) for s in speeds}
     reports = {s: report for s, (_, report) in results.items()}
     base = reports["10"]
     for speed, (res, report) in results.items():
