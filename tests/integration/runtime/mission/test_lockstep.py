@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -55,11 +56,17 @@ def test_under_two_cpu_hogs_small_box_at_speed_50_never_loiters(tmp_path: Path):
 
 @pytest.mark.timeout(300)
 def test_the_same_story_at_speed_10_50_and_max(tmp_path: Path):
-    """The same mission, whatever the pace: one after another (side by side, three missions
-    on two cores would test the host; the soak suite loads it on purpose)."""
+    """The same mission, whatever the pace. Speed 10 leaves the CPU mostly idle, so it flies
+    beside the other two, which fly one after the other (three at once on two cores would
+    test the host; the soak suite loads it on purpose)."""
     path, scenario = tiny_scenario(tmp_path)
-    speeds = ("10", "50", "max")
-    results = {s: run_auv(path, tmp_path / f"speed-{s}", speed=s) for s in speeds}
+
+    def fly(*speeds: str) -> dict:
+        return {s: run_auv(path, tmp_path / f"speed-{s}", speed=s) for s in speeds}
+
+    with ThreadPoolExecutor(2) as pool:
+        slow, fast = pool.submit(fly, "10"), pool.submit(fly, "50", "max")
+        results = {**slow.result(), **fast.result()}
     reports = {s: report for s, (_, report) in results.items()}
     base = reports["10"]
     for speed, (res, report) in results.items():
