@@ -22,6 +22,10 @@ class Mode(StrEnum):
     ENDED = "ENDED"
 
 
+# The modes in which the backseat steers (HANDOVER: it is due to, with its first setpoint).
+BACKSEAT_STEERS = frozenset({Mode.HANDOVER, Mode.BACKSEAT})
+
+
 class FrontseatStatus(Message):
     """The frontseat's state, published periodically and on every change."""
 

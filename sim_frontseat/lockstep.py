@@ -14,10 +14,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from schemas.frontseat import Mode
+from schemas.frontseat import BACKSEAT_STEERS, Mode
 from schemas.nav import Setpoint
-
-ANSWERING = (Mode.HANDOVER, Mode.BACKSEAT)  # the modes in which the backseat must answer
 
 
 @dataclass
@@ -41,9 +39,9 @@ class Lockstep:
     def must_wait(self, mode: Mode, nav_t_s: float) -> bool:
         """Whether the next step waits: the backseat is due to answer and has not, and has
         not lapsed. An answer that catches up ends a lapse."""
-        if self.lapsed and (self.kept_up(nav_t_s) or mode not in ANSWERING):
+        if self.lapsed and (self.kept_up(nav_t_s) or mode not in BACKSEAT_STEERS):
             self.lapsed = False  # back in step, or control lost: nothing to wait for
-        return mode in ANSWERING and not self.lapsed and not self.kept_up(nav_t_s)
+        return mode in BACKSEAT_STEERS and not self.lapsed and not self.kept_up(nav_t_s)
 
     def waited(self, wall_s: float, answered: bool) -> None:
         """One wait is over, after `wall_s`: answered in time, or lapsed."""

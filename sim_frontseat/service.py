@@ -102,15 +102,16 @@ class SimFrontseat(Service):
     async def run(self) -> None:
         scenario = self.params.scenario
         self.sim = Simulation(scenario)
-        self.clock = MasterClock(self.params.speed)
-        if self.params.compute_factor:
-            self.clock.set_compute_speed(min(self.params.compute_factor, self.params.speed))
+        p = self.params
+        self.clock = MasterClock(p.speed)
+        # Real time (times the compute factor) while the backseat computes or has lapsed.
+        self._slow_speed = min(p.compute_factor or 1.0, p.speed)
+        if p.compute_factor:
+            self.clock.set_compute_speed(self._slow_speed)
         self._computing = False
-        self._started_wall = time.monotonic()
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
         self.rows: list[list[float | None]] = []
         self.inputs = BackseatInputs(self.log)
-        p = self.params
         self.lockstep = Lockstep(window_s=p.lockstep_window_s, grace_s=p.lockstep_grace_s)
         self.answered = asyncio.Event()
         self.computing = ComputeWatch()
@@ -209,8 +210,7 @@ class SimFrontseat(Service):
         if bool(busy) == self._computing:
             return
         self._computing = bool(busy)
-        slow = min(p.compute_factor or 1.0, p.speed)
-        speed = slow if busy else p.speed
+        speed = self._slow_speed if busy else p.speed
         self.clock.set_speed(speed, t_s=self.sim.t)
         pacer.reset(time.monotonic(), self.sim.t)
         self.log.info("compute_pacing", computing=busy, speed=speed, t_s=round(self.sim.t, 2))

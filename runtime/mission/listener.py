@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import math
-import time
 from dataclasses import dataclass, field
 
 from runtime.bus import Bus
@@ -88,15 +87,6 @@ class MissionListener:
         self.survey_coverage = CoverageGrid(area, ins.gap_cell, ins.min_soundings)
         self.survey_end_s: float | None = None
         self._last_row_t = -math.inf
-        self._first_nav: tuple[float, float] | None = None  # (mission s, wall s)
-        self._last_nav: tuple[float, float] | None = None
-
-    def real_time_factor(self) -> float | None:
-        """Mission seconds per wall second, over the navigation heard."""
-        if self._first_nav is None or self._last_nav is None:
-            return None
-        (t0, w0), (t1, w1) = self._first_nav, self._last_nav
-        return round((t1 - t0) / (w1 - w0), 2) if w1 - w0 > 0.5 else None
 
     async def run(self) -> None:
         """Listen until cancelled."""
@@ -124,9 +114,6 @@ class MissionListener:
             tg.create_task(subs["progress"].feed(self._on_progress))
 
     def _on_nav(self, nav: NavState) -> None:
-        if self.nav is None:
-            self._first_nav = (nav.t_s, time.monotonic())
-        self._last_nav = (nav.t_s, time.monotonic())
         self.nav = nav
         self.flown.add(nav)
         if nav.t_s >= self._last_row_t + TRAJECTORY_PERIOD_S - 1e-6:
@@ -234,7 +221,7 @@ class MissionListener:
                             first_plan_s=planning[0] if planning else None,
                             total_plan_s=round(sum(planning), 4) if planning else None,
                             wall_s=round(wall_s, 2), speed=speed,
-                            real_time_factor=self.real_time_factor(),
+                            real_time_factor=st.real_time_factor if st else None,
                             lockstep_waits=st.lockstep_waits if st else 0,
                             lockstep_wait_s=st.lockstep_wait_s if st else 0.0,
                             lockstep_lapses=st.lockstep_lapses if st else 0),

@@ -141,7 +141,6 @@ class MissionCore:
         self.seq = 0
         self._last_planning_s = 0.0
         self.plan_walls: list[float] = []  # wall s from asking to the answer, the latest last
-        self.extended = 0  # hold circles added while a query took long
         self._waited_from = math.inf  # wall s: since when the detection is waited for
         self._bathymetry_until = -math.inf  # wall s: no query before, without bathymetry
         self._out: list[Action] = []
@@ -449,7 +448,6 @@ class MissionCore:
                        speed_mps=self.spec.vehicle.speed)
         self._send(circle, "hold", None, now)
         self.tail = t  # round and back: the tail is where it was, as it was
-        self.extended += 1
         self.log.info("hold_extended", circle_m=round(circle.length_m, 1),
                       waited_s=round(now.wall_s - job.asked_wall_s, 2),
                       ahead_s=round(self.queued_ahead_s(), 1))

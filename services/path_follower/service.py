@@ -16,15 +16,13 @@ from pydantic import Field
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
-from schemas.frontseat import FrontseatStatus, Mode
+from schemas.frontseat import BACKSEAT_STEERS, FrontseatStatus, Mode
 from schemas.mission import MissionSetup
 from schemas.nav import NavState
 from schemas.topics import FOLLOW_PATH, FRONTSEAT_STATUS, NAV, PATH_PROGRESS, SETPOINT
 from services.path_follower.hold import HoldParams
 from services.path_follower.los import LosParams
 from services.path_follower.queue import PathQueue
-
-IN_CONTROL = (Mode.HANDOVER, Mode.BACKSEAT)
 
 
 class FollowerParams(Model):
@@ -73,11 +71,11 @@ class PathFollower(Service):
 
     def _on_status(self, status: FrontseatStatus) -> None:
         was, self.mode = self.mode, status.mode
-        if self.mode in IN_CONTROL and was not in IN_CONTROL and self.nav is not None:
+        if self.mode in BACKSEAT_STEERS and was not in BACKSEAT_STEERS and self.nav is not None:
             self._answer(self.nav)  # given control: answer now, not at the next fix
 
     def _answer(self, nav: NavState) -> None:
-        in_control = None if self.mode is None else self.mode in IN_CONTROL
+        in_control = None if self.mode is None else self.mode in BACKSEAT_STEERS
         step = self.paths.step(nav.t_s, nav, self.ctx.name, in_control, self.params.speed_mps)
         if step.setpoint is not None:
             self.setpoints.put(step.setpoint)

@@ -5,9 +5,9 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from schemas.frontseat import Mode
+from schemas.frontseat import BACKSEAT_STEERS, Mode
 from schemas.nav import Setpoint
-from sim_frontseat.lockstep import ANSWERING, Lockstep
+from sim_frontseat.lockstep import Lockstep
 
 
 def answer(nav_t: float | None) -> Setpoint:
@@ -21,7 +21,7 @@ def test_a_step_waits_only_for_a_backseat_due_to_answer_and_behind(mode, nav_t, 
     lock = Lockstep(window_s=window)
     lock.on_setpoint(answer(max(nav_t - lag, 0.0)))
     behind = max(nav_t - lag, 0.0) < nav_t - window - 1e-9
-    assert lock.must_wait(mode, nav_t) == (mode in ANSWERING and behind)
+    assert lock.must_wait(mode, nav_t) == (mode in BACKSEAT_STEERS and behind)
 
 
 def test_setpoints_without_the_navigation_they_answer_do_not_count():

@@ -8,7 +8,6 @@ import json
 import math
 import os
 import signal
-import subprocess
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -21,10 +20,15 @@ from schemas.health import Health
 from schemas.report import MissionReport
 from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_EVENT, HEALTH, SETPOINT
-from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
+from tests.conftest import REPO
 from tests.helpers.hogs import cpu_hogs
 from tests.helpers.worlds import random_world
-from tests.integration.runtime.mission.test_mission import check_mission, run_auv, tiny_scenario
+from tests.integration.runtime.mission.test_mission import (
+    check_mission,
+    run_auv,
+    tiny_scenario,
+    watched_auv_run,
+)
 
 GRACE_S = 0.5  # the frontseat's lockstep grace (its default)
 
@@ -111,51 +115,38 @@ def test_a_slow_first_plan_is_held_with_circles_and_control_is_kept(tmp_path: Pa
 async def test_a_stopped_follower_loses_control_and_gets_it_back_once(tmp_path: Path):
     path, scenario = tiny_scenario(tmp_path)
     timeout_s = scenario.frontseat.setpoint_timeout
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
     report_file = tmp_path / "report.json"
-    proc = subprocess.Popen(  # noqa: ASYNC220 - started once; the test then waits on the bus
-        auv_command("run", "--scenario", str(path), "--speed", "50", "--report",
-                    str(report_file), "--listen", endpoint),
-        cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True, start_new_session=True)
-    bus = None
     pid = None
     try:
-        bus = await join_vehicle(endpoint)
-        events = bus.subscribe(FRONTSEAT_EVENT)
-        # Only the newest: a lossless stream left unread would hold up the test's session.
-        setpoints = bus.subscribe(SETPOINT, policy=Policy.LATEST, capacity=1)
-        health = bus.subscribe(HEALTH, service="follower")
-        follower: Health = await health.next(timeout_s=60)
-        pid = follower.pid
-        async with asyncio.timeout(200):
-            while (await events.next(timeout_s=120)).kind != "control_granted":
-                pass
-            await asyncio.sleep(1.0)  # wall: well into the backseat's part
-            os.kill(pid, signal.SIGSTOP)
-            stopped_wall = time.monotonic()
-            while (ev := await events.next(timeout_s=60)).kind != "setpoint_timeout":
-                pass
-            lost_wall = time.monotonic() - stopped_wall
-            last_sent = newest(setpoints)
-            os.kill(pid, signal.SIGCONT)
-            after = []
-            while (ev2 := await events.next(timeout_s=120)).mode is not Mode.ENDED:
-                after.append(ev2.kind)
-        await bus.close()
-        bus = None
-        out, _ = proc.communicate(timeout=60)
+        async with watched_auv_run(path, report_file) as run:
+            assert run.bus is not None
+            events = run.bus.subscribe(FRONTSEAT_EVENT)
+            # Only the newest: a lossless stream left unread would hold up the test's session.
+            setpoints = run.bus.subscribe(SETPOINT, policy=Policy.LATEST, capacity=1)
+            health = run.bus.subscribe(HEALTH, service="follower")
+            follower: Health = await health.next(timeout_s=60)
+            pid = follower.pid
+            async with asyncio.timeout(200):
+                while (await events.next(timeout_s=120)).kind != "control_granted":
+                    pass
+                await asyncio.sleep(1.0)  # wall: well into the backseat's part
+                os.kill(pid, signal.SIGSTOP)
+                stopped_wall = time.monotonic()
+                while (ev := await events.next(timeout_s=60)).kind != "setpoint_timeout":
+                    pass
+                lost_wall = time.monotonic() - stopped_wall
+                last_sent = newest(setpoints)
+                os.kill(pid, signal.SIGCONT)
+                after = []
+                while (ev2 := await events.next(timeout_s=120)).mode is not Mode.ENDED:
+                    after.append(ev2.kind)
+            out = await run.finish()
     finally:
         if pid is not None:
             try:
-                os.kill(pid, signal.SIGCONT)
+                os.kill(pid, signal.SIGCONT)  # never leave it stopped, whatever happened
             except ProcessLookupError:
                 pass
-        if bus is not None:
-            await bus.close()
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     print(out[-3000:])
     assert last_sent is not None and last_sent.nav_t_s is not None
     # In mission time the timeout is the scenario's; in wall time one grace more, then the

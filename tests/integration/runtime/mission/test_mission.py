@@ -7,12 +7,15 @@ import math
 import os
 import signal
 import subprocess
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+from runtime.bus import Bus
 from schemas.files import load_yaml
 from schemas.frontseat import Mode
 from schemas.report import MissionReport
@@ -36,6 +39,44 @@ def run_auv(scenario: Path, tmp: Path, speed: float | str = 50, timeout_s: float
         cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=timeout_s)
     print(res.stdout[-4000:], res.stderr[-3000:])
     return res, MissionReport.model_validate_json(report.read_text())
+
+
+class WatchedRun:
+    """An `auv run` in the background, and a bus joined to its router."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.proc = proc
+        self.bus: Bus | None = None
+
+    async def finish(self, timeout_s: float = 60) -> str:
+        """Leave the bus and let the run end on its own; what it printed."""
+        assert self.bus is not None
+        await self.bus.close()
+        self.bus = None
+        out, _ = self.proc.communicate(timeout=timeout_s)
+        return out
+
+
+@asynccontextmanager
+async def watched_auv_run(scenario: Path, report_file: Path) -> AsyncIterator[WatchedRun]:
+    """`auv run` at speed 50 on its own port, watched over the bus as a monitor would; the
+    bus is closed and the run's whole process group killed at the end if still there."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    proc = subprocess.Popen(  # noqa: ASYNC220 - started once; the test then waits on the bus
+        auv_command("run", "--scenario", str(scenario), "--speed", "50", "--report",
+                    str(report_file), "--listen", endpoint),
+        cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, start_new_session=True)
+    run = WatchedRun(proc)
+    try:
+        run.bus = await join_vehicle(endpoint)
+        yield run
+    finally:
+        if run.bus is not None:
+            await run.bus.close()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
@@ -108,19 +149,11 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
     """`auv run` as processes, watched over the bus like a monitor would; the mission handler
     is killed mid-mission and its restart carries on from its checkpoint."""
     path, _ = tiny_scenario(tmp_path)
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
     report_file = tmp_path / "report.json"
-    proc = subprocess.Popen(  # noqa: ASYNC220 - started once; the test then waits on the bus
-        auv_command("run", "--scenario", str(path), "--speed", "50", "--report",
-                    str(report_file), "--listen", endpoint),
-        cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True, start_new_session=True)
-    bus = None
-    try:
-        bus = await join_vehicle(endpoint)
-        events = bus.subscribe(FRONTSEAT_EVENT)
-        status = bus.subscribe(MISSION_STATUS)
+    async with watched_auv_run(path, report_file) as run:
+        assert run.bus is not None
+        events = run.bus.subscribe(FRONTSEAT_EVENT)
+        status = run.bus.subscribe(MISSION_STATUS)
         seen: list[str] = []
         killed = False
         async with asyncio.timeout(150):
@@ -136,15 +169,7 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
                     killed = True
                 if ev.mode is Mode.ENDED:
                     break
-        await bus.close()
-        bus = None
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if bus is not None:
-            await bus.close()
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        out = await run.finish()
     print(out[-4000:])
     assert killed
     assert seen.index("handover") < seen.index("control_granted") < seen.index("mission_done")
