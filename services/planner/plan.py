@@ -111,7 +111,7 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
     time for the search; seed: its random generator. seabed: a BathymetryModel, a flat depth
     (m) or None (no seabed); min_altitude (m) above it. obstacles: boxes kept `margin` (m)
     away. max_depth, min_depth (m); area: polygon [[north, east], ...] the path stays in.
-    smooth: run the smoother (its IPOPT solve gets at most smooth_time_s).
+    smooth: run the smoother (building and solving its program get at most smooth_time_s).
     Raises PlanError with reason invalid_request, start_invalid, goal_invalid or no_path.
     """
     started = time.perf_counter()

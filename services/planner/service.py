@@ -25,7 +25,8 @@ class PlannerParams(Model):
     queue: int = Field(4, ge=1, le=256, description="queries accepted beyond the busy workers")
     margin_m: float = Field(1.0, ge=0, description="kept from obstacles, on top of their size")
     smooth: bool = True
-    smooth_time_s: float = Field(2.0, gt=0, description="IPOPT's wall-time limit per plan")
+    smooth_time_s: float = Field(
+        2.0, gt=0, description="wall s the smoothing may take per plan, building and solving")
     first_delay_s: float = Field(
         0.0, ge=0, le=600, description="wall s the first plan takes on top: a slow planner, "
         "for drills and tests of the handler's holds")

@@ -35,7 +35,8 @@ BOX_SLACK_M = 0.5
 OBJECTIVE_PER_POINT = 0.03
 MAX_GRID = 80  # seabed grid nodes per side: CasADi's B-spline fit grows fast with the grid
 MAX_LONGER = 1.02  # a smoothed path more than 2% longer than the RRT* path is not an improvement
-RADIUS_CHECK = 0.95  # post-check: three-point turn radius at least this times min_turn_radius
+RADIUS_CHECK = 0.95
+MIN_SOLVE_S = 0.05  # IPOPT is not started with less wall time than this left of the limit  # post-check: three-point turn radius at least this times min_turn_radius
 IPOPT_OPTIONS = {
     "print_time": False,  # CasADi's timing table
     "ipopt.print_level": 0,
@@ -284,8 +285,14 @@ def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Moti
     opti.set_initial(x, ref[1:-1].T)
     opti.set_initial(psi, ref_psi[None, :])
     opti.set_initial(ell, np.maximum(np.hypot(ref_d[:, 0], ref_d[:, 1]), MIN_SEGMENT_M)[None, :])
-    opti.solver("ipopt", IPOPT_OPTIONS | {"ipopt.max_wall_time": float(time_limit_s)})
+    # time_limit_s bounds the whole smoothing, so that a plan's reply is never later than the
+    # search's budget plus this limit: IPOPT gets what the building has left of it.
     built = time.perf_counter()
+    left_s = time_limit_s - (built - started)
+    if left_s < MIN_SOLVE_S:
+        return Smoothed(None, f"building the program took {built - started:.2f} s of the "
+                        f"{time_limit_s:g} s limit", built - started, 0.0)
+    opti.solver("ipopt", IPOPT_OPTIONS | {"ipopt.max_wall_time": float(left_s)})
     try:
         sol = opti.solve()
     except RuntimeError:

@@ -252,6 +252,20 @@ def test_smoothing_shortens_a_path_around_an_obstacle():
     assert set(result.timings) >= {"rrt_star", "smoothing"}
 
 
+def test_a_smoothing_limit_spent_on_building_returns_the_search_path():
+    """The limit covers the whole smoothing: with none left after building the program, IPOPT
+    is not started and the checked search path is the answer."""
+    wall = Obstacle(center_m=(150.0, 0.0), size_m=(10.0, 80.0), yaw_rad=0.0, top_depth_m=0.0,
+                    bottom_depth_m=200.0)
+    start, goal = (0.0, 0.0, 30.0, 0.0), (300.0, 0.0, 30.0, 0.0)
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=1.0, seed=3, obstacles=[wall],
+                  smooth_time_s=1e-6)
+    assert result.stage == "rrt_star"
+    assert "building" in result.note
+    assert result.timings["smoothing_solve"] == 0.0
+    assert_flyable(result, start, goal, obstacles=[wall])
+
+
 def test_a_path_stays_in_its_area():
     area = [(-20.0, -60.0), (320.0, -60.0), (320.0, 60.0), (200.0, 60.0), (200.0, 5.0),
             (100.0, 5.0), (100.0, 60.0), (-20.0, 60.0)]  # a U: the middle is cut out
