@@ -144,15 +144,15 @@ def main() -> None:
               f"{t.length:.2f} x {t.width:.2f} x {t.height:.2f} m, yaw {t.yaw_deg:.1f} deg, "
               f"top {t.top_depth:.2f} m")
 
-    # The same cells and soundings for both; the threshold is the one detect chose.
+    # The same cells and soundings for both; the threshold is two of detect's median noise.
     tau = float(np.clip(INLIER_SIGMAS * result.noise_m, MIN_INLIER_M, 0.25))
-    det_s = median["bin"] + median["ransac"] + median["refine"] + median["neighbours"]
+    det_s = median["store"] + median["own_fit"] + median["neighbours"]
     rows = [("detect", det_s, result.bathymetry.planes.reshape(-1, 3))]
     for it in args.iterations:
         flat, secs, grid, b, cells = open3d_planes(cloud.soundings, area, tau, it)
-        rows.append((f"open3d {it}", median["bin"] + secs, flat))
+        rows.append((f"open3d {it}", median["store"] + secs, flat))
     print(f"\nplanes on {len(cells):,} cells of {CELL:g} m with 10+ soundings, inlier threshold "
-          f"{tau:.3f} m; detect's planes\nfrom its bin+ransac+refine+neighbours stages, "
+          f"{tau:.3f} m; detect's planes\nfrom its store+own_fit+neighbours stages, "
           "Open3D's from the same binning then segment_plane cell by cell\n(its RANSAC "
           "iterations after the name). Error: plane depth minus the true seabed at every seabed\n"
           "sounding of those cells; a cell is off when its plane misses the seabed at its "

@@ -7,9 +7,16 @@ and least-squares refinements are array operations over all cells together.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from services.detector.draws import uniform
+
+Key = tuple[int, int]  # (seed, stream) of a cell's draws
+# Streams of draws, one per use, so that no two stages share random numbers.
+FIRST, FINAL, REDO, NOISE_FIRST, NOISE_FINAL = 0, 10, 20, 30, 40
 
 # RANSAC hypotheses per cell. With a fraction w of a cell's soundings on the seabed, H
 # hypotheses all miss it with probability (1 - w^3)^H: 0.5 % at w = 0.5 and 0.02 % at w = 0.6
@@ -51,9 +58,11 @@ REFINE_PASSES = 2
 NEIGHBOUR_RADIUS = 2
 MIN_NEIGHBOURS = 3
 MAX_PEEL_PASSES = 8
-# Cells in the pilot fit that measures the noise before the real fit; a few hundred cells of
-# ~100 soundings pin a median to a few per cent.
-PILOT_CELLS = 256
+# Each cell measures its own noise, as 1.4826 times the median absolute residual (robust to
+# a target covering up to half of it) of this many soundings drawn from it: a first fit with
+# the coarse threshold, then the real one with INLIER_SIGMAS of that noise. A cell's estimate is
+# good to some 15 %; the local noise (below) is a median of 25 of them.
+NOISE_POINTS = 64
 # Inlier threshold, in noise sigmas. Two, not the usual three: the seabed's band and the band
 # of a minimum-height target's top must not touch even at the noisiest (0.1 m against 0.5 m),
 # or a plane halfway between them scores as well as either. Floor: float32 depths and a
@@ -111,6 +120,17 @@ class Binned:
         return len(self.order)
 
 
+def cell_ids(grid: Grid, soundings: np.ndarray) -> np.ndarray:
+    """The flat cell id (row * cols + col) of each sounding, grid.size for those outside."""
+    pts = np.asarray(soundings)
+    dt = np.float32 if pts.dtype == np.float32 else np.float64
+    inv = dt(1.0 / grid.cell_m)
+    i = np.floor((pts[:, 0] - dt(grid.origin_n_m)) * inv)
+    j = np.floor((pts[:, 1] - dt(grid.origin_e_m)) * inv)
+    inside = (i >= 0) & (i < grid.rows) & (j >= 0) & (j < grid.cols)
+    return np.where(inside, i * grid.cols + j, grid.size).astype(np.int64)
+
+
 def bin_soundings(grid: Grid, soundings: np.ndarray) -> Binned:
     """Sort the soundings that fall inside the grid by cell.
 
@@ -118,13 +138,8 @@ def bin_soundings(grid: Grid, soundings: np.ndarray) -> Binned:
     under a millimetre tens of kilometres out); offsets and depths are kept as float32.
     """
     pts = np.asarray(soundings)
-    dt = np.float32 if pts.dtype == np.float32 else np.float64
-    inv = dt(1.0 / grid.cell_m)
-    i = np.floor((pts[:, 0] - dt(grid.origin_n_m)) * inv)
-    j = np.floor((pts[:, 1] - dt(grid.origin_e_m)) * inv)
-    inside = (i >= 0) & (i < grid.rows) & (j >= 0) & (j < grid.cols)
     # Soundings outside the grid get the key one past the last cell and sort to the end.
-    flat = np.where(inside, i * grid.cols + j, grid.size)
+    flat = cell_ids(grid, pts)
     # numpy sorts 16-bit keys with a radix sort, several times faster than a comparison sort.
     key = flat.astype(np.uint16 if grid.size < 1 << 16 else np.int64)
     perm = np.argsort(key, kind="stable")
@@ -186,14 +201,36 @@ def concat_ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 
 @dataclass
+class OwnFit:
+    """Each cell's plane from its own soundings alone, flat over the grid's cells: what a cell
+    learns without its neighbours, so it is kept until new soundings land in that cell."""
+
+    planes: np.ndarray  # (cells, 3)
+    ok: np.ndarray  # (cells,) bool: it has a plane
+    clear: np.ndarray  # (cells,) bool: one plane holds nearly all of its soundings
+    tau_m: np.ndarray  # (cells,) its inlier threshold
+    noise_m: np.ndarray  # (cells,) robust std of its soundings about its plane, NaN: no plane
+
+    @classmethod
+    def empty(cls, cells: int, tau_m: float) -> OwnFit:
+        return cls(np.zeros((cells, 3)), np.zeros(cells, bool), np.zeros(cells, bool),
+                   np.full(cells, tau_m), np.full(cells, np.nan))
+
+    def update(self, cells: np.ndarray, new: OwnFit) -> None:
+        """Take the listed cells' fits from `new` (a fit over the same grid)."""
+        for name in ("planes", "ok", "clear", "tau_m", "noise_m"):
+            getattr(self, name)[cells] = getattr(new, name)[cells]
+
+
+@dataclass
 class PlaneFit:
     """The plane grid and what the fit learnt on the way."""
 
     planes: np.ndarray  # (rows, cols, 3): depth at centre m, d depth/d north, d depth/d east
     own: np.ndarray  # (rows, cols) bool: the cell's plane was fitted on its own soundings
     lifted: np.ndarray  # (rows, cols) bool: its own plane sat above its neighbours' (a target)
-    noise_m: float  # robust std of the seabed soundings about their planes
-    inlier_m: float  # the final inlier threshold
+    noise_m: float  # median of the trusted cells' noise: the survey's, for the report
+    local_noise_m: np.ndarray  # (rows, cols): the median noise of the trusted cells around
 
 
 def plane_depth(planes_flat: np.ndarray, b: Binned) -> np.ndarray:
@@ -207,11 +244,12 @@ def plane_depth(planes_flat: np.ndarray, b: Binned) -> np.ndarray:
 
 
 def _hypotheses(
-    b: Binned, cells: np.ndarray, n: int, rng: np.random.Generator
+    b: Binned, cells: np.ndarray, ids: np.ndarray, n: int, key: Key
 ) -> tuple[np.ndarray, np.ndarray]:
     """n planes (C, n, 3) per listed cell through random triples of its soundings, and a mask
-    (C, n) of those that are usable (a real triangle, not steeper than MAX_SLOPE)."""
-    pick = _draw(rng, b.starts[cells], b.counts[cells], (len(cells), n, 3))
+    (C, n) of those that are usable (a real triangle, not steeper than MAX_SLOPE). ids: the
+    cells' grid ids, whose draws they are."""
+    pick = _draw(key, ids, b.starts[cells], b.counts[cells], (len(cells), n, 3))
     x, y, z = b.dn_m[pick], b.de_m[pick], b.depth_m[pick]
     ux, uy, uz = x[..., 1] - x[..., 0], y[..., 1] - y[..., 0], z[..., 1] - z[..., 0]
     vx, vy, vz = x[..., 2] - x[..., 0], y[..., 2] - y[..., 0], z[..., 2] - z[..., 0]
@@ -226,14 +264,16 @@ def _hypotheses(
     return np.stack([d0, sn, se], axis=-1), good
 
 
-def _count(b: Binned, cells: np.ndarray, planes: np.ndarray, tau_m: float) -> np.ndarray:
+def _count(b: Binned, cells: np.ndarray, planes: np.ndarray, tau_m: np.ndarray) -> np.ndarray:
     """Score (C,) of one plane (C, 3) per listed cell on all of the cell's soundings: inliers
-    less BELOW_PENALTY per sounding under the plane (see BELOW_PENALTY)."""
+    (within the cell's tau_m, given per cell of the grid) less BELOW_PENALTY per sounding
+    under the plane (see BELOW_PENALTY)."""
     flat = np.zeros((len(b.counts), 3))
     flat[cells] = planes
     r = b.depth_m - plane_depth(flat, b)
-    pts = (np.abs(r) < tau_m).astype(np.int8)
-    pts[r > 2.0 * tau_m] = -BELOW_PENALTY
+    tau = np.repeat(tau_m.astype(np.float32), b.counts)
+    pts = (np.abs(r) < tau).astype(np.int8)
+    pts[r > 2.0 * tau] = -BELOW_PENALTY
     per_cell = np.zeros(len(b.counts), dtype=np.int64)
     nonempty = np.flatnonzero(b.counts)
     if len(nonempty):
@@ -242,14 +282,15 @@ def _count(b: Binned, cells: np.ndarray, planes: np.ndarray, tau_m: float) -> np
 
 
 def _ransac(
-    b: Binned, cells: np.ndarray, tau_m: float, rng: np.random.Generator
+    b: Binned, cells: np.ndarray, tau_m: np.ndarray, key: Key
 ) -> tuple[np.ndarray, np.ndarray]:
     """Best plane (C, 3) for each listed cell, NaN where none qualified, and whether the cell
-    was clear (C,): its best hypothesis held nearly all of the subsample."""
+    was clear (C,): its best hypothesis held nearly all of the subsample. tau_m: per grid cell."""
     c = len(cells)
-    hyp, good = _hypotheses(b, cells, HYPOTHESES, rng)
-    ev = _draw(rng, b.starts[cells], b.counts[cells], (c, SCORE_POINTS))
+    hyp, good = _hypotheses(b, cells, cells, HYPOTHESES, key)
+    ev = _draw((key[0], key[1] + 1), cells, b.starts[cells], b.counts[cells], (c, SCORE_POINTS))
     ex, ey, ez = b.dn_m[ev], b.de_m[ev], b.depth_m[ev]
+    tau = tau_m[cells].astype(np.float32)[:, None]
     score = np.empty((HYPOTHESES, c), dtype=np.int64)
     res = np.empty((c, SCORE_POINTS), dtype=np.float32)
     # One hypothesis at a time for all cells: a (cells, points) block stays in cache, where the
@@ -260,9 +301,9 @@ def _ransac(
         res += ey * se_h[h]
         res += d0_h[h]
         res -= ez
-        below = np.count_nonzero(res < -2.0 * tau_m, axis=1)
+        below = np.count_nonzero(res < -2.0 * tau, axis=1)
         np.abs(res, out=res)
-        score[h] = np.count_nonzero(res < tau_m, axis=1) - BELOW_PENALTY * below
+        score[h] = np.count_nonzero(res < tau, axis=1) - BELOW_PENALTY * below
     score[~good.T] = -1
     best = np.argmax(score, axis=0)
     rows = np.arange(c)
@@ -272,18 +313,17 @@ def _ransac(
     clear = top >= CLEAR_FRACTION * SCORE_POINTS
     unclear = np.flatnonzero(~clear)
     if len(unclear):
-        out[unclear] = _ransac_thorough(b, cells[unclear], tau_m, rng)
+        out[unclear] = _ransac_thorough(b, cells[unclear], tau_m, (key[0], key[1] + 2))
     return out, clear
 
 
-def _ransac_thorough(
-    b: Binned, cells: np.ndarray, tau_m: float, rng: np.random.Generator
-) -> np.ndarray:
+def _ransac_thorough(b: Binned, cells: np.ndarray, tau_grid_m: np.ndarray, key: Key) -> np.ndarray:
     """RANSAC on all soundings of a few hard cells, best hypotheses polished: planes (C, 3)."""
     sub = subset(b, cells, compact=True)
     c = len(cells)
     local = np.arange(c)
-    hyp, good = _hypotheses(sub, local, THOROUGH_HYPOTHESES, rng)
+    tau_m = tau_grid_m[cells]
+    hyp, good = _hypotheses(sub, local, cells, THOROUGH_HYPOTHESES, key)
     hyp = hyp.astype(np.float64)
     score = np.stack([_count(sub, local, hyp[:, h], tau_m) for h in range(hyp.shape[1])])
     score[~good.T] = -1
@@ -301,11 +341,12 @@ def _ransac_thorough(
 
 
 def _draw(
-    rng: np.random.Generator, start: np.ndarray, count: np.ndarray, shape: tuple[int, ...]
+    key: Key, ids: np.ndarray, start: np.ndarray, count: np.ndarray, shape: tuple[int, ...]
 ) -> np.ndarray:
-    """Random sounding indices, uniform within each cell's slice; cells along axis 0."""
+    """Random sounding indices, uniform within each cell's slice; cells along axis 0, each
+    drawing from its own stream (see draws)."""
     extra = (1,) * (len(shape) - 1)
-    u = rng.random(shape, dtype=np.float32)
+    u = uniform(key[0], key[1], ids, shape)
     k = (u * count.astype(np.float32).reshape(-1, *extra)).astype(np.int32)
     # float32 rounding can land exactly on count
     np.minimum(k, (count - 1).astype(np.int32).reshape(-1, *extra), out=k)
@@ -313,16 +354,17 @@ def _draw(
 
 
 def _refine(
-    b: Binned, planes_flat: np.ndarray, cells_mask: np.ndarray, tau_m: float, min_spread_m: float
+    b: Binned, planes_flat: np.ndarray, cells_mask: np.ndarray, tau_m: np.ndarray,
+    min_spread_m: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares planes on each masked cell's inliers (|residual| < tau), all cells at once.
+    """Least-squares planes on each masked cell's inliers (|residual| < its tau), all at once.
 
     Fits the correction to the current plane from summed normal equations, so the sums stay
     small and float32 soundings lose nothing. Returns the new flat planes and a mask of the
     cells whose fit held (enough inliers, spread in both directions).
     """
     r = b.depth_m - plane_depth(planes_flat, b)
-    w = np.abs(r) < tau_m
+    w = np.abs(r) < np.repeat(tau_m.astype(np.float32), b.counts)
     w &= np.repeat(cells_mask, b.counts)
     wf = w.astype(np.float32)
     x = b.dn_m * wf
@@ -359,6 +401,8 @@ def _shifted(a: np.ndarray, di: int, dj: int, fill: float | bool) -> np.ndarray:
     """a[i + di, j + dj] at every (i, j), `fill` beyond the edges."""
     rows, cols = a.shape[:2]
     out = np.full_like(a, fill)
+    if abs(di) >= rows or abs(dj) >= cols:
+        return out
     src_i = slice(max(di, 0), rows + min(di, 0))
     dst_i = slice(max(-di, 0), rows + min(-di, 0))
     src_j = slice(max(dj, 0), cols + min(dj, 0))
@@ -455,106 +499,125 @@ def _nanmedian(v: np.ndarray) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def fit_planes(
-    grid: Grid,
-    b: Binned,
-    min_target_height_m: float,
-    rng: np.random.Generator,
-    timings: dict[str, float] | None = None,
-) -> PlaneFit:
-    """RANSAC planes for every cell, checked against their neighbours, the rest filled in.
 
-    Thresholds: a pilot fit on a few hundred cells keeps soundings within half the minimum
-    target height (nothing that close to the seabed can be a target, and a target's top is far
-    outside) and measures the noise; the real fit then scores and refines with 2 sigma of it,
-    tight enough that a plane halfway between a low target's top and the seabed cannot win.
+
+def fit_own(b: Binned, cells: np.ndarray, min_target_height_m: float, cell_m: float,
+            seed: int) -> OwnFit:
+    """Each listed cell's plane on its own soundings (cells with at least MIN_FIT_POINTS).
+
+    First with the coarse threshold, half the minimum target height (nothing that close to the
+    seabed can be a target, and a target's top is far outside), which measures the cell's
+    noise; then with INLIER_SIGMAS of that noise, tight enough that a plane halfway between a
+    low target's top and the seabed cannot win, and refined by least squares.
+    """
+    tau0 = 0.5 * min_target_height_m
+    spread = 0.1 * cell_m
+    cells = cells[b.counts[cells] >= MIN_FIT_POINTS]
+    out = OwnFit.empty(len(b.counts), tau0)
+    if not len(cells):
+        return out
+    first, _, ok = _fit(b, cells, out.tau_m, spread, 1, (seed, FIRST))
+    noise = _cell_noise(b, first, ok, cells, (seed, NOISE_FIRST))
+    out.tau_m[cells] = np.where(ok[cells], np.clip(INLIER_SIGMAS * noise, MIN_INLIER_M, tau0),
+                                tau0)
+    flat, clear, ok = _fit(b, cells, out.tau_m, spread, 0, (seed, FINAL))
+    for _ in range(REFINE_PASSES):
+        flat, ok = _refine(b, flat, ok, out.tau_m, spread)
+    out.planes[cells], out.ok[cells] = flat[cells], ok[cells]
+    out.clear[cells] = clear[cells] & ok[cells]
+    out.noise_m[cells] = np.where(ok[cells], _cell_noise(b, flat, ok, cells, (seed, NOISE_FINAL)),
+                                  np.nan)
+    return out
+
+
+def settle(grid: Grid, own: OwnFit, soundings_of: Callable[[np.ndarray], Binned],
+           min_target_height_m: float, seed: int) -> PlaneFit:
+    """The plane grid from every cell's own fit, checked against its neighbours, the rest
+    filled in. soundings_of(cells): the soundings of those (sorted) cells, over the grid.
 
     Trusted cells are clear (bare seabed: one plane holds nearly all soundings) and not lifted
     above their neighbours. Every other cell is checked against the plane its trusted
     neighbours predict: its own plane stays if it agrees over the whole cell; otherwise it is
     refitted on its soundings near the prediction (the seabed beside a target), and a cell
-    left with too few takes the prediction itself.
+    left with too few takes the prediction itself. Only the refitted cells' soundings are read.
     """
-    clock = [time.perf_counter()]
-
-    def lap(stage: str) -> None:
-        clock.append(time.perf_counter())
-        if timings is not None:
-            timings[stage] = clock[-1] - clock[-2]
-
     shape = (grid.rows, grid.cols)
     tau0 = 0.5 * min_target_height_m
     spread = 0.1 * grid.cell_m
-    cand = np.flatnonzero(b.counts >= MIN_FIT_POINTS)
-    noise = tau0 / 3.0
-    pilot = np.sort(rng.choice(cand, size=min(len(cand), PILOT_CELLS), replace=False))
-    if len(pilot):
-        sub = subset(b, pilot)
-        flat, _, ok = _fit(sub, pilot, tau0, spread, 1, rng)
-        noise = _noise(sub, flat, ok, tau0)
-    tau = float(np.clip(INLIER_SIGMAS * noise, MIN_INLIER_M, tau0))
-    flat, clear, ok = _fit(b, cand, tau, spread, 0, rng)
-    lap("ransac")
-    for _ in range(REFINE_PASSES):
-        flat, ok = _refine(b, flat, ok, tau, spread)
-    noise = _noise(b, flat, ok, tau0)
-    lap("refine")
-
-    planes = flat.reshape(*shape, 3)
-    own = ok.reshape(shape)
-    clear = clear.reshape(shape) & own
+    planes = own.planes.reshape(*shape, 3)
+    valid_own = own.ok.reshape(shape)
+    clear = own.clear.reshape(shape)
     lift = LIFT_FRACTION * min_target_height_m
-    lifted = lifted_cells(planes, own, clear, grid.cell_m, lift)
+    lifted = lifted_cells(planes, valid_own, clear, grid.cell_m, lift)
     trusted = clear & ~lifted
     if not trusted.any():
-        trusted = own & ~lifted
+        trusted = valid_own & ~lifted
     prior = fill_planes(planes, trusted, grid.cell_m)
-    agree = own & ~trusted & ~lifted & _agrees(planes, prior, grid.cell_m, lift)
-    redo = own & ~trusted & ~agree
+    agree = valid_own & ~trusted & ~lifted & _agrees(planes, prior, grid.cell_m, lift)
+    redo = valid_own & ~trusted & ~agree
     good = np.zeros(shape, dtype=bool)
     if redo.any():
         # RANSAC again on the soundings near the prediction only, and only those may be
         # inliers afterwards: re-selecting freely around a moving plane would let a target
         # that covers most of the cell, or its walls, pull the plane up.
         cells = np.flatnonzero(redo.ravel())
-        sub = subset(b, cells)
+        sub = soundings_of(cells)
         near = np.abs(sub.depth_m - plane_depth(prior.reshape(-1, 3), sub)) < tau0
         sub = _keep(sub, near)
         f = prior.reshape(-1, 3).copy()
         ok1 = np.zeros(len(f), dtype=bool)
         have = cells[sub.counts[cells] >= MIN_FIT_POINTS]
         if len(have):
-            best = _ransac_thorough(sub, have, tau, rng)
+            best = _ransac_thorough(sub, have, own.tau_m, (seed, REDO))
             found = ~np.isnan(best[:, 0])
             f[have[found]] = best[found]
             ok1[have[found]] = True
         for _ in range(REFINE_PASSES):
-            f, ok1 = _refine(sub, f, ok1, tau, spread)
+            f, ok1 = _refine(sub, f, ok1, own.tau_m, spread)
         # A few soundings in a corner beside a target fix a plane's tilt worse than the
         # neighbours do: the refit may only adjust the prediction, not overrule it.
         refit = f.reshape(*shape, 3)
         good = ok1.reshape(shape) & _agrees(refit, prior, grid.cell_m, lift)
         planes = np.where(good[..., None], refit, planes)
     valid = trusted | agree | good
+    noise = own.noise_m.reshape(shape)
+    seabed_noise = np.where(trusted & np.isfinite(noise), noise, np.nan)
+    overall = (float(np.nanmedian(seabed_noise)) if np.isfinite(seabed_noise).any()
+               else tau0 / 3.0)
     if trusted.any():
         planes = np.where(valid[..., None], planes, prior)
-    else:
+    else:  # no cell to trust: a flat seabed at the cells' median depth, if any has a plane
         planes = np.zeros((*shape, 3))
-        if len(b):
-            planes[..., 0] = float(np.median(b.depth_m))
-    lap("neighbours")
-    return PlaneFit(planes=planes, own=valid, lifted=lifted, noise_m=noise, inlier_m=tau)
+        if own.ok.any():
+            planes[..., 0] = float(np.median(own.planes[own.ok, 0]))
+    return PlaneFit(planes=planes, own=valid, lifted=lifted, noise_m=overall,
+                    local_noise_m=local_noise(seabed_noise, overall))
+
+
+def local_noise(noise: np.ndarray, fallback_m: float) -> np.ndarray:
+    """(rows, cols): the median noise of the cells within NEIGHBOUR_RADIUS that have one (NaN:
+    none), widening the block until some do; fallback_m where the whole grid has none."""
+    out = np.full(noise.shape, np.nan)
+    for radius in (NEIGHBOUR_RADIUS, 2 * NEIGHBOUR_RADIUS, 4 * NEIGHBOUR_RADIUS):
+        offsets = [(di, dj) for di in range(-radius, radius + 1)
+                   for dj in range(-radius, radius + 1)]
+        votes = np.stack([_shifted(noise, di, dj, np.nan) for di, dj in offsets])
+        todo = np.isnan(out) & (np.count_nonzero(~np.isnan(votes), axis=0) > 0)
+        if todo.any():
+            out[todo] = _nanmedian(votes[:, todo])
+    out[np.isnan(out)] = fallback_m
+    return out
 
 
 def _fit(
     b: Binned,
     cells: np.ndarray,
-    tau_m: float,
+    tau_m: np.ndarray,
     min_spread_m: float,
     passes: int,
-    rng: np.random.Generator,
+    key: Key,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """RANSAC then `passes` least-squares refinements of the listed cells.
+    """RANSAC then `passes` least-squares refinements of the listed cells (tau_m per cell).
 
     Returns flat planes (cells, 3), whether each cell was clear and whether it has a plane.
     """
@@ -562,7 +625,7 @@ def _fit(
     ok = np.zeros(len(b.counts), dtype=bool)
     clear = np.zeros(len(b.counts), dtype=bool)
     if len(cells):
-        best, clear[cells] = _ransac(b, cells, tau_m, rng)
+        best, clear[cells] = _ransac(b, cells, tau_m, key)
         found = ~np.isnan(best[:, 0])
         flat[cells[found]] = best[found]
         ok[cells[found]] = True
@@ -571,16 +634,11 @@ def _fit(
     return flat, clear, ok
 
 
-def _noise(b: Binned, flat: np.ndarray, ok: np.ndarray, tau_m: float) -> float:
-    """Robust std (1.4826 MAD) of soundings about their fitted planes, on every k-th sounding."""
-    step = max(1, len(b) // 100_000)
-    take = np.arange(0, len(b), step)
-    take = take[ok[b.cell[take]]]
-    if not len(take):
-        return tau_m / 3.0
-    p = flat[b.cell[take]]
-    r = b.depth_m[take] - (p[:, 0] + p[:, 1] * b.dn_m[take] + p[:, 2] * b.de_m[take])
-    r = np.abs(r[np.abs(r) < tau_m])
-    if not len(r):
-        return tau_m / 3.0
-    return float(1.4826 * np.median(r))
+def _cell_noise(b: Binned, flat: np.ndarray, ok: np.ndarray, cells: np.ndarray,
+                key: Key) -> np.ndarray:
+    """Robust std (1.4826 MAD) per listed cell of NOISE_POINTS soundings about its plane."""
+    pick = _draw(key, cells, b.starts[cells], b.counts[cells], (len(cells), NOISE_POINTS))
+    p = flat[cells][:, None, :]
+    r = b.depth_m[pick] - (p[..., 0] + p[..., 1] * b.dn_m[pick] + p[..., 2] * b.de_m[pick])
+    noise = 1.4826 * np.median(np.abs(r), axis=1)
+    return np.where(ok[cells], np.maximum(noise, 1e-4), np.nan)

@@ -37,6 +37,8 @@ class TargetBox:
     yaw_rad: float  # heading of the long axis, clockwise from north, in [0, pi)
     top_depth_m: float  # depth of its shallowest sounding
     points: int
+    median_height_m: float = 0.0  # of its soundings above the seabed
+    upper_height_m: float = 0.0  # the 90th percentile of those heights
 
 
 @dataclass(frozen=True)
@@ -190,6 +192,8 @@ def find_targets(
                 yaw_rad=yaw,
                 top_depth_m=float(depth_m[idx].min()),
                 points=int(sizes[lab]),
+                median_height_m=float(np.median(height_m[idx])),
+                upper_height_m=2.0 * half,
             )
         )
     out.sort(key=lambda t: -t.points)

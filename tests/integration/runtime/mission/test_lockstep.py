@@ -24,7 +24,7 @@ from services.mission_handler.params import HandlerParams
 from services.planner.service import PlannerParams
 from tests.conftest import REPO
 from tests.helpers.hogs import cpu_hogs
-from tests.helpers.worlds import random_world
+from sim_frontseat.random_worlds import random_world
 from tests.integration.runtime.mission.test_mission import (
     check_mission,
     run_auv,

@@ -1,0 +1,59 @@
+"""Targets keep their ids from report to report: a target seen again is the same target,
+refined, never a second one. A new box is the old target whose footprint it overlaps most
+(or, for thin ones, whose centre is nearest within MATCH_M); the rest get the next free ids.
+"""
+
+from __future__ import annotations
+
+import math
+
+import shapely
+
+from schemas.report import ReportTarget
+
+MATCH_M = 2.0  # centres this close are the same object, whatever their boxes
+
+
+def footprint(t: ReportTarget) -> shapely.Polygon:
+    """The target's oriented box in plan view, [north, east]."""
+    length, width = max(t.size[0], 0.1), max(t.size[1], 0.1)
+    c, s = math.cos(math.radians(t.yaw)), math.sin(math.radians(t.yaw))
+    corners = [(t.center[0] + a * c * length / 2 - b * s * width / 2,
+                t.center[1] + a * s * length / 2 + b * c * width / 2)
+               for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    return shapely.Polygon(corners)
+
+
+class Identities:
+    """The ids given so far, and the last report's targets to match against."""
+
+    def __init__(self) -> None:
+        self.last: list[ReportTarget] = []
+        self.next_id = 0
+
+    def assign(self, targets: list[ReportTarget]) -> list[int]:
+        """Give each target (in place) its id; the ids that are new."""
+        pairs = []
+        for i, t in enumerate(targets):
+            fp = footprint(t)
+            for j, old in enumerate(self.last):
+                overlap = fp.intersection(footprint(old)).area
+                apart = math.dist(t.center, old.center)
+                if overlap > 0 or apart <= MATCH_M:
+                    pairs.append((-overlap, apart, i, j))
+        pairs.sort()
+        taken_new, taken_old = set(), set()
+        for _, _, i, j in pairs:
+            if i in taken_new or j in taken_old:
+                continue
+            targets[i].id = self.last[j].id
+            taken_new.add(i)
+            taken_old.add(j)
+        fresh = []
+        for i, t in enumerate(targets):
+            if i not in taken_new:
+                t.id = self.next_id
+                self.next_id += 1
+                fresh.append(t.id)
+        self.last = [t.model_copy() for t in targets]
+        return fresh

@@ -1,0 +1,81 @@
+"""Every sounding of the mission, kept by cell in arrival order, for detection as it goes.
+
+Soundings come in batches (a few pings each); each batch is sorted by cell into a segment, and
+segments of similar size are merged, as a log-structured merge tree does, so that a million
+soundings sit in about twenty segments and each is copied about log2(batches) times in all.
+The soundings of any set of cells are gathered from every segment in arrival order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.detector.planes import Binned, Grid, bin_soundings, cell_ids, concat_ranges
+
+
+@dataclass
+class _Segment:
+    points: np.ndarray  # (n, 3) float32, sorted by cell, arrival order within a cell
+    counts: np.ndarray  # (cells,) per cell
+    starts: np.ndarray  # (cells,) first index of each cell
+
+    @classmethod
+    def of(cls, grid: Grid, points: np.ndarray, cells: np.ndarray) -> _Segment:
+        perm = np.argsort(cells, kind="stable")
+        counts = np.bincount(cells, minlength=grid.size)
+        return cls(points[perm], counts, np.concatenate(([0], np.cumsum(counts)[:-1])))
+
+    def cells(self) -> np.ndarray:
+        return np.repeat(np.arange(len(self.counts)), self.counts)
+
+
+class CellStore:
+    """The soundings inside a grid, by cell; `add` says which cells got new ones."""
+
+    def __init__(self, grid: Grid) -> None:
+        self.grid = grid
+        self.segments: list[_Segment] = []
+        self.counts = np.zeros(grid.size, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return int(self.counts.sum())
+
+    def add(self, soundings: np.ndarray) -> np.ndarray:
+        """Keep the finite soundings (N, 3) that fall inside the grid; the sorted ids of the
+        cells they fell in."""
+        pts = np.asarray(soundings, dtype=np.float32).reshape(-1, 3)
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        g = self.grid
+        cells = cell_ids(g, pts)
+        inside = cells < g.size
+        if not inside.any():
+            return np.zeros(0, dtype=np.int64)
+        cells = cells[inside]
+        self.segments.append(_Segment.of(g, pts[inside], cells))
+        self.counts += self.segments[-1].counts
+        # Merge while the newest segment is at least half the size of the one before it.
+        while (len(self.segments) > 1 and
+               2 * len(self.segments[-1].points) >= len(self.segments[-2].points)):
+            old, new = self.segments[-2], self.segments.pop()
+            merged = np.concatenate([old.points, new.points])
+            self.segments[-1] = _Segment.of(g, merged, np.concatenate([old.cells(), new.cells()]))
+        return np.unique(cells)
+
+    def gather(self, cells: np.ndarray) -> tuple[Binned, np.ndarray]:
+        """The soundings of the listed cells, binned over the whole grid (other cells empty),
+        and their points (n, 3) in the binned order."""
+        cells = np.asarray(cells, dtype=np.int64)
+        parts, keys = [], []
+        for seg in self.segments:
+            take = concat_ranges(seg.starts[cells], seg.counts[cells])
+            parts.append(seg.points[take])
+            keys.append(np.repeat(cells, seg.counts[cells]))
+        if parts:
+            pts = np.concatenate(parts)
+            # Older segments come first, so a stable sort by cell keeps the arrival order.
+            pts = pts[np.argsort(np.concatenate(keys), kind="stable")]
+        else:
+            pts = np.zeros((0, 3), np.float32)
+        return bin_soundings(self.grid, pts), pts
