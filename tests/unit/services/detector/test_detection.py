@@ -1,0 +1,127 @@
+"""Detection over the whole mission: updates as soundings arrive, stable ids, what the fill
+finds, and the significance rule that keeps seabed texture out."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from schemas.scenario import Hill
+from services.detector import detect
+from services.detector.detection import Detection
+from services.detector.significance import Evidence, judge
+from services.detector.targets import TargetBox
+from sim_frontseat.clouds import BoxTarget, CylinderTarget, survey
+from sim_frontseat.random_worlds import random_world
+from tests.helpers.surveys import lane_pings, small
+from tests.unit.services.detector.test_detector import PLAN, SLOTS, seabed, target_at
+
+
+def examples(n: int) -> settings:
+    return settings(max_examples=n, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def key(t):
+    return (t.center, t.size, t.yaw, t.top_depth, t.points)
+
+
+@examples(10)
+@given(objects=st.lists(st.sampled_from(range(4)), min_size=1, max_size=4, unique=True)
+       .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
+       cuts=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6),
+       noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
+def test_an_updated_detection_equals_one_over_the_same_soundings(objects, cuts, noise, seed):
+    cloud = survey(replace(PLAN, noise_m=noise), seabed(26.0, (0.01, -0.005), []),
+                   list(objects), spikes=1e-4, seed=seed)
+    pts = cloud.soundings
+    bounds = [0, *sorted(int(c * len(pts)) for c in cuts), len(pts)]
+    live = Detection(cloud.area, seed=3)
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        live.add(pts[a:b])
+        last = live.update()
+    batch = detect(pts, cloud.area, seed=3)
+    assert np.array_equal(last.bathymetry.planes, batch.bathymetry.planes)
+    assert sorted(map(key, last.targets)) == sorted(map(key, batch.targets))
+    assert [g.polygon for g in last.gaps] == [g.polygon for g in batch.gaps]
+    assert last.soundings == batch.soundings
+
+
+@examples(8)
+@given(objects=st.lists(st.sampled_from(range(4)), min_size=2, max_size=4, unique=True)
+       .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
+       chunks=st.integers(3, 12), seed=st.integers(0, 2**16))
+def test_a_target_seen_again_keeps_its_id_and_is_never_a_second_one(objects, chunks, seed):
+    cloud = survey(PLAN, seabed(26.0, (0.0, 0.01), []), list(objects), seed=seed)
+    live = Detection(cloud.area)
+    ids_of: dict[int, set[int]] = {k: set() for k in range(len(cloud.targets))}
+    issued: set[int] = set()
+    for part in np.array_split(cloud.soundings, chunks):
+        live.add(part)
+        result = live.update()
+        issued |= set(result.new_ids)
+        for t in result.targets:
+            near = [math.dist(t.center, truth.center) for truth in cloud.targets]
+            ids_of[int(np.argmin(near))].add(t.id)
+        assert len({t.id for t in result.targets}) == len(result.targets)
+    final = {t.id for t in result.targets}
+    assert len(final) == len(cloud.targets)
+    assert all(len(ids) == 1 for ids in ids_of.values()), ids_of
+    assert issued == final  # no id was ever given to a passing fragment
+
+
+def test_a_target_in_a_skipped_lane_is_found_when_the_lane_is_filled():
+    box = BoxTarget(kind="box", center=(60.0, 70.0), size=(8.0, 4.0, 2.0), yaw=30.0)
+    bed = seabed(26.0, (0.01, 0.0), [])
+    lanes = replace(PLAN, skip_lanes=(2,))  # the lane at east 70 m, over the box
+    live = Detection(PLAN_AREA)
+    live.add(survey(lanes, bed, [box], seed=1).soundings)
+    before = live.update()
+    assert before.targets == []  # the neighbours' swath edges see it too sparsely
+    fill = replace(PLAN, lanes_e=(70.0,))
+    live.add(survey(fill, bed, [box], seed=2).soundings)
+    after = live.update()
+    assert len(after.targets) == 1 and after.new_ids == [after.targets[0].id]
+    assert math.dist(after.targets[0].center, box.center) < 1.0
+
+
+PLAN_AREA = [(0.0, 0.0), (0.0, 140.0), (120.0, 140.0), (120.0, 0.0)]
+
+
+@examples(6)
+@given(seed=st.integers(0, 2**20), hill=st.tuples(st.floats(20, 80), st.floats(20, 100),
+                                                  st.floats(4, 8), st.floats(30, 70)))
+def test_no_target_appears_on_a_rough_hilly_seabed_without_any(seed, hill):
+    world = small(random_world(seed, targets=0, min_roughness_m=0.08))
+    n, e, height, sigma = hill
+    bed = world.seabed.model_copy(update={"hills": [Hill(center=(n, e), height=height,
+                                                         sigma=sigma)]})
+    world = world.model_copy(update={"seabed": bed})
+    result = detect(np.concatenate(lane_pings(world)), world.survey.area)
+    assert result.targets == [], result.targets
+
+
+def box(median_m: float, points: int = 200, size: float = 5.0) -> TargetBox:
+    return TargetBox(center_ne_m=(0.0, 0.0), length_m=size, width_m=size,
+                     height_m=median_m + 0.2, yaw_rad=0.0, top_depth_m=20.0, points=points,
+                     median_height_m=median_m, upper_height_m=median_m + 0.1)
+
+
+@given(noise=st.floats(0.001, 0.3), more=st.floats(1.01, 3.0), median=st.floats(0.1, 3.0))
+def test_the_significance_threshold_rises_with_the_noise(noise, more, median):
+    quiet = Evidence(box(median), noise, 8.0, 0.5)
+    loud = Evidence(box(median), noise * more, 8.0, 0.5)
+    assert loud.threshold_m >= quiet.threshold_m >= 0.5
+    assert judge(loud) <= judge(quiet)  # what noise makes believable, more noise never does
+    if noise * more > 0.5 / 8.0:
+        assert loud.threshold_m > quiet.threshold_m
+
+
+def test_a_cluster_as_sparse_as_chance_is_no_target():
+    dense = Evidence(box(1.5, points=200), 0.05, 8.0, 0.5)
+    sparse = Evidence(box(1.5, points=20), 0.05, 8.0, 0.5)
+    assert judge(dense) and not judge(sparse)
+    assert "soundings where a real object" in sparse.why_not()
