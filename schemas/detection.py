@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from schemas.base import Message, Model
@@ -20,6 +22,9 @@ class DetectedTarget(Model):
     yaw_rad: float = Field(description="heading of the box's long axis, clockwise from north")
     top_depth_m: float = Field(description="depth of its shallowest sounding, m")
     points: int = Field(ge=1, description="soundings in its cluster")
+    found_t_s: float = Field(0.0, ge=0, description="mission time of the report it first came in")
+    found_in: Literal["survey", "fill", "inspection"] = Field(
+        "survey", description="what the vehicle was flying when its soundings came in")
 
 
 class CoverageGap(Model):
@@ -32,11 +37,26 @@ class CoverageGap(Model):
 
 
 class DetectionReport(Message):
-    """The detector's findings at the end of the survey."""
+    """The detector's findings: at the end of the survey, and again after the backseat's
+    passes. Targets keep their ids from one report to the next."""
 
     t_s: float = Field(ge=0, description="mission time of the report, s")
+    seq: int = Field(0, ge=0, description="report number: 0 at the survey's end, then 1, 2...")
+    during: Literal["survey", "fill", "inspection"] = Field(
+        "survey", description="what the soundings new in this report were flown for")
+    new_ids: list[int] = Field(default_factory=list, description="targets no earlier report had")
     soundings: int = Field(ge=0, description="soundings the detection used")
     cell_m: float = Field(gt=0)
     targets: list[DetectedTarget] = Field(default_factory=list)
     gaps: list[CoverageGap] = Field(default_factory=list)
     detect_s: float = Field(ge=0, description="compute time of the detection, wall s")
+
+
+class DetectRequest(Message):
+    """Mission handler to detector: detect again over every sounding so far, now that a
+    subarea has been flown."""
+
+    t_s: float = Field(ge=0, description="mission time when asked, s")
+    during: Literal["fill", "inspection"] = Field(
+        description="what the soundings since the last report were flown for")
+    label: str = Field(default="", max_length=128, description="the subarea just flown")

@@ -29,6 +29,8 @@ class ReportTarget(Model):
     yaw: float = Field(description="degrees")
     top_depth: float
     points: int
+    found_t: float | None = Field(default=None, description="s, mission time it was first found")
+    found_in: Literal["survey", "fill", "inspection"] | None = None
 
 
 class ReportGap(Model):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus
 from schemas.mission import MissionStatus
 from schemas.multibeam import MultibeamPing
@@ -48,7 +48,8 @@ MULTIBEAM = Topic(
     MultibeamPing, Policy.LOSSLESS, capacity=4096,
 )
 DETECTION = Topic(
-    "detection", "auv/{vehicle}/detector/report", "targets and gaps found after the survey",
+    "detection", "auv/{vehicle}/detector/report",
+    "targets and gaps: at the survey's end, then after each backseat pass",
     DetectionReport, Policy.LOSSLESS, capacity=16, retained=1,
 )
 BATHYMETRY = Topic(
@@ -81,7 +82,12 @@ TOPICS: dict[str, Topic] = {
         COMPUTE,
     )
 }
-QUERIES: dict[str, QueryTopic] = {q.name: q for q in (PLAN,)}
+DETECT = QueryTopic(
+    "detect", "auv/{vehicle}/detector/detect", "detect again, over every sounding so far",
+    DetectRequest, DetectionReport,
+)
+
+QUERIES: dict[str, QueryTopic] = {q.name: q for q in (PLAN, DETECT)}
 
 
 def message_types() -> list[type[Message]]:

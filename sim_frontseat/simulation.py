@@ -84,6 +84,9 @@ class Simulation:
             self._next_ping_s += self._ping_period_s
             if self._sonar_on():
                 out.ping = self._ping()
+        # The step's ping goes out before its events, so it is still the survey's.
+        out.events = [ev.model_copy(update={"pings": self.pings}) if ev.kind == "survey_done"
+                      else ev for ev in out.events]
         return out
 
     def _sonar_on(self) -> bool:

@@ -72,7 +72,8 @@ class MissionListener:
         default_factory=list)
     events: list[FrontseatEvent] = field(default_factory=list)
     paths: list[FollowPath] = field(default_factory=list)
-    detection: DetectionReport | None = None
+    detection: DetectionReport | None = None  # the latest report
+    survey_detection: DetectionReport | None = None  # the survey's (its gaps are the mission's)
     status: FrontseatStatus | None = None
     mission: MissionStatus | None = None
     nav: NavState | None = None
@@ -108,7 +109,7 @@ class MissionListener:
             tg.create_task(subs["pings"].feed(self._on_ping))
             tg.create_task(subs["events"].feed(self._on_event))
             tg.create_task(subs["status"].feed(lambda m: setattr(self, "status", m)))
-            tg.create_task(subs["detection"].feed(lambda m: setattr(self, "detection", m)))
+            tg.create_task(subs["detection"].feed(self._on_detection))
             tg.create_task(subs["paths"].feed(self.paths.append))
             tg.create_task(subs["mission"].feed(lambda m: setattr(self, "mission", m)))
             tg.create_task(subs["progress"].feed(self._on_progress))
@@ -136,6 +137,12 @@ class MissionListener:
         self.coverage.add(ping.soundings)
         if self.survey_end_s is None or ping.t_s <= self.survey_end_s:
             self.survey_coverage.add(ping.soundings)
+
+    def _on_detection(self, report: DetectionReport) -> None:
+        if self.detection is None or report.seq >= self.detection.seq:
+            self.detection = report
+        if report.seq == 0:
+            self.survey_detection = report
 
     def _on_event(self, ev: FrontseatEvent) -> None:
         self.events.append(ev)
@@ -195,10 +202,13 @@ class MissionListener:
         det = self.detection
         targets = [ReportTarget(id=t.id, center=t.center_m, size=t.size_m,
                                 yaw=round(math.degrees(t.yaw_rad) % 180.0, 2),
-                                top_depth=t.top_depth_m, points=t.points)
+                                top_depth=t.top_depth_m, points=t.points,
+                                found_t=round(t.found_t_s, 2), found_in=t.found_in)
                    for t in (det.targets if det else [])]
+        # The gaps the survey left: what the backseat set out to fill.
+        first = self.survey_detection or det
         gaps = [ReportGap(id=g.id, polygon=g.polygon_m, area=g.area_m2)
-                for g in (det.gaps if det else [])]
+                for g in (first.gaps if first else [])]
         plan = [PlanEntry(kind="transit" if p.kind == "hold" else p.kind,
                           target_or_gap_id=p.ref_id, planning_s=round(p.planning_s, 4),
                           length_m=round(p.path.length_m, 2),
@@ -217,7 +227,7 @@ class MissionListener:
                                min_altitude=None if self.flown.min_altitude is None
                                else round(self.flown.min_altitude, 3),
                                max_depth=round(self.flown.max_depth, 3)),
-            timings=Timings(detect_s=det.detect_s if det else None,
+            timings=Timings(detect_s=first.detect_s if first else None,
                             first_plan_s=planning[0] if planning else None,
                             total_plan_s=round(sum(planning), 4) if planning else None,
                             wall_s=round(wall_s, 2), speed=speed,

@@ -66,12 +66,19 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
         poly = np.asarray(g.polygon)
         ax.add_patch(PolygonPatch(poly[:, ::-1], closed=True, fill=False, ec="tab:purple",
                                   lw=1.5, ls="--", label="gaps found" if k == 0 else None))
-    for k, t in enumerate(report.targets):
+    labelled = set()
+    for t in report.targets:
+        # Targets the backseat's own passes found stand out from the survey's.
+        late = t.found_in not in (None, "survey")
+        face, edge = ("tab:orange", "saddlebrown") if late else ("tab:green", "darkgreen")
+        label = (f"targets found during the {t.found_in}" if late else "targets found")
         corners = _box(t.center, t.size, t.yaw)
-        ax.add_patch(PolygonPatch(corners[:, ::-1], closed=True, fc="tab:green", ec="darkgreen",
-                                  alpha=0.8, label="targets found" if k == 0 else None))
-        ax.annotate(f"T{t.id}", (t.center[1], t.center[0]), xytext=(6, 6),
-                    textcoords="offset points", fontsize=9, color="darkgreen")
+        ax.add_patch(PolygonPatch(corners[:, ::-1], closed=True, fc=face, ec=edge, alpha=0.8,
+                                  label=None if label in labelled else label))
+        labelled.add(label)
+        when = f" ({t.found_in}, t = {t.found_t:.0f} s)" if late else ""
+        ax.annotate(f"T{t.id}{when}", (t.center[1], t.center[0]), xytext=(6, 6),
+                    textcoords="offset points", fontsize=9, color=edge)
     ax.set_aspect("equal")
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")

@@ -1,13 +1,17 @@
-"""The detector as a service: soundings in during the survey, targets and gaps out after it.
+"""The detector as a service: detection that goes on for the whole mission.
 
-It keeps the survey's pings as they arrive (`SurveySoundings`), and when the frontseat says the
-survey is done it runs `detect` in a worker process, so that the event loop, its health and
-its clock go on meanwhile. The report and the bathymetry model are retained on the bus for
-services that start later.
+Pings are batched to a worker process (lower priority, so the control loop comes first) that
+keeps a `Detection` and refits the cells that changed as the survey goes, so that the report at
+the survey's end needs only the last cells. After the handover it keeps every sounding of the
+backseat's passes, and the mission handler asks it (the DETECT query) to detect again after
+each subarea is flown: the updated report keeps the targets' ids and says which are new, and
+when and in what each target was first found. The latest report and the bathymetry model are
+retained on the bus for services that start later.
 """
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from typing import Any
@@ -17,19 +21,45 @@ from pydantic import Field
 
 from runtime.bus import Subscription
 from runtime.service import Service
-from runtime.tasks import run_with_daemons, until_cancelled
+from runtime.tasks import run_with_daemons
 from runtime.workers import WorkerPool
 from schemas.base import Model
-from schemas.detection import CoverageGap, DetectedTarget, DetectionReport
+from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
-from schemas.topics import BATHYMETRY, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
-from services.detector.detect import DetectResult, detect
-from services.detector.soundings import SurveySoundings
+from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
+from services.detector.detection import DetectResult, Detection
+from services.detector.soundings import PingBuffer
 
-# Pings still in flight when the survey ends belong to it: mission seconds before the cut.
-SURVEY_TAIL_S = 1.0
+BATCH_WALL_S = 0.5  # pings wait at most this long before going to the worker
+BATCH_SOUNDINGS = 50_000  # or until this many are waiting
+SURVEY_PINGS_WAIT_S = 0.5  # wall: for the survey's last pings after its end is announced
+UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
+WORKER_NICE = 10
+
+_detection: Detection | None = None  # the worker process's own, for the whole mission
+
+
+def _warm_up() -> None:
+    import services.detector.detection  # noqa: F401 - the worker's imports, done early
+
+
+def _start(spec: MissionSpec, seed: int) -> None:
+    global _detection
+    ins = spec.inspection
+    _detection = Detection(spec.survey.area, cell=ins.gap_cell,
+                           min_target_height=ins.min_target_height,
+                           min_soundings=ins.min_soundings,
+                           ping_spacing=spec.vehicle.speed / spec.multibeam.rate, seed=seed)
+
+
+def _feed(soundings: np.ndarray, report: bool) -> DetectResult | None:
+    """In the worker: keep the soundings and refit; the full result when asked for one."""
+    assert _detection is not None, "the worker was not started"
+    _detection.add(soundings)
+    result = _detection.update()
+    return result if report else None
 
 
 class DetectorParams(Model):
@@ -38,85 +68,130 @@ class DetectorParams(Model):
     seed: int = Field(0, ge=0)
 
 
-def _warm_up() -> None:
-    import services.detector.detect  # noqa: F401 - the worker's imports, done early
-
-
-def run_detect(soundings: np.ndarray, spec: MissionSpec, seed: int) -> DetectResult:
-    ins = spec.inspection
-    return detect(soundings, spec.survey.area, cell=ins.gap_cell,
-                  min_target_height=ins.min_target_height, min_soundings=ins.min_soundings,
-                  seed=seed)
-
-
-def to_message(result: DetectResult, t_s: float, cell_m: float,
-               detect_s: float) -> DetectionReport:
-    return DetectionReport(
-        t_s=t_s, soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
-        targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
-                                yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,
-                                points=t.points) for t in result.targets],
-        gaps=[CoverageGap(id=g.id, polygon_m=g.polygon, area_m2=g.area, cells=cells)
-              for g, cells in zip(result.gaps, result.gap_cells, strict=True)],
-    )
-
-
 class Detector(Service):
     name = "detector"
     Params = DetectorParams
     reads = (MULTIBEAM, FRONTSEAT_EVENT)
-    writes = (DETECTION, BATHYMETRY)
+    writes = (DETECTION, BATHYMETRY, DETECT)
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
         return {"mission": setup.spec.model_dump(mode="json")}
 
     async def run(self) -> None:
-        self.survey = SurveySoundings(self.params.mission.multibeam.max_range,
-                                      self.params.max_soundings)
+        spec = self.params.mission
+        self.buffer = PingBuffer(spec.multibeam.max_range, self.params.max_soundings)
+        self.found: dict[int, tuple[float, str]] = {}  # target id: (t_s, during) first found
+        self.reports = 0
+        self.surveyed = asyncio.Event()
+        self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
+        self.lock = asyncio.Lock()  # one feed at a time, in order
         pings = self.ctx.subscribe(MULTIBEAM)
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
-        # Warmed now, while the survey runs, so that detection does not pay for the start.
-        async with WorkerPool(1, warm_up=_warm_up, name=self.ctx.name) as pool:
-            # Ready once warm: warming on the survey's time would take the CPU from it.
+        queries = self.ctx.queryable(DETECT)
+        async with WorkerPool(1, warm_up=_warm_up, nice=WORKER_NICE,
+                              name=self.ctx.name) as pool:
+            self.pool = pool
             await pool.warmed()
+            await pool.run(_start, spec, self.params.seed)
+            # Ready once warm: warming on the survey's time would take the CPU from it.
             self.ctx.ready()
-            await run_with_daemons(self._detect_after_survey(events, pool),
-                                   pings.feed(self._on_ping))
+            await run_with_daemons(self._survey_end(events), pings.feed(self._on_ping),
+                                   self._stream(), queries.serve(self._on_query, concurrency=1))
 
     def _on_ping(self, ping: MultibeamPing) -> None:
-        taken = self.survey.add(ping)
+        taken = self.buffer.add(ping)
+        self.arrived.set()
         if taken.implausible is not None:
             self.log.warning("ping_refused", seq=ping.seq, reason=taken.implausible)
-        elif taken.kept:
-            s = self.survey
-            self.ctx.detail = f"{s.count} soundings from {s.pings} pings, {s.refused} refused"
+        elif taken.kept and not self.reports:
+            b = self.buffer
+            self.ctx.detail = f"{b.count} soundings from {b.pings} pings, {b.refused} refused"
 
-    async def _detect_after_survey(self, events: Subscription[FrontseatEvent],
-                                   pool: WorkerPool) -> None:
+    async def _stream(self) -> None:
+        """Batches of pings to the worker as they come, so that the grid keeps up and a
+        report needs only the last cells. Until the survey's end is known, the newest few
+        pings wait: they may turn out to be the backseat's, not the survey's."""
+        while True:
+            started = time.monotonic()
+            while (self.buffer.waiting_soundings < BATCH_SOUNDINGS
+                   and time.monotonic() - started < BATCH_WALL_S):
+                await asyncio.sleep(0.05)
+            async with self.lock:
+                cut = None if self.surveyed.is_set() else self.buffer.last_seq - UNSURE_PINGS
+                if self._survey_cut is None and self.buffer.waiting:
+                    await self.pool.run(_feed, self.buffer.take(cut), False)
+                elif self.surveyed.is_set() and self.buffer.waiting:
+                    await self.pool.run(_feed, self.buffer.take(), False)
+
+    _survey_cut: int | None = None  # the survey's last ping, once its end is announced
+
+    async def _survey_end(self, events: Subscription[FrontseatEvent]) -> None:
         async for ev in events:
             if ev.kind == "survey_done":
-                s = self.survey
-                self.log.info("survey_done", t_s=ev.t_s, soundings=s.count, pings=s.pings,
-                              refused=s.refused)
                 break
         else:
             return  # the bus closed first
-        await self.ctx.clock.sleep(SURVEY_TAIL_S)
-        soundings = self.survey.cut()
-        spec = self.params.mission
+        announced = time.perf_counter()
+        self._survey_cut = ev.pings if ev.pings is not None else self.buffer.last_seq
         with self.ctx.computing("detect"):
+            if ev.pings is not None:  # its last pings may still be on their way
+                while (self.buffer.last_seq < ev.pings
+                       and time.perf_counter() - announced < SURVEY_PINGS_WAIT_S):
+                    self.arrived.clear()
+                    try:
+                        await asyncio.wait_for(self.arrived.wait(), SURVEY_PINGS_WAIT_S)
+                    except TimeoutError:
+                        break
+            b = self.buffer
+            self.log.info("survey_done", t_s=ev.t_s, soundings=b.count, pings=b.pings,
+                          refused=b.refused, last_ping=ev.pings, seen_ping=b.last_seq)
+            await self._report("survey", self._survey_cut, announced)
+        self.surveyed.set()
+
+    async def _on_query(self, request: DetectRequest) -> DetectionReport:
+        await self.surveyed.wait()
+        with self.ctx.computing("detect"):
+            return await self._report(request.during, None, time.perf_counter(), request.label)
+
+    async def _report(self, during: str, up_to_seq: int | None, since: float,
+                      label: str = "") -> DetectionReport:
+        async with self.lock:
             started = time.perf_counter()
-            result = await pool.run(run_detect, soundings, spec, self.params.seed)
+            result = await self.pool.run(_feed, self.buffer.take(up_to_seq), True)
             detect_s = time.perf_counter() - started
             t = self.ctx.clock.now()
-            report = to_message(result, t, spec.inspection.gap_cell, detect_s)
-            bathymetry = result.bathymetry.model_copy(update={"t_s": t})
-            self.ctx.publisher(BATHYMETRY).put(bathymetry)
+            for k in result.new_ids:
+                self.found[k] = (t, during)
+            report = to_message(result, t, self.params.mission.inspection.gap_cell, detect_s,
+                                self.reports, during, self.found)
+            self.ctx.publisher(BATHYMETRY).put(result.bathymetry.model_copy(update={"t_s": t}))
             self.ctx.publisher(DETECTION).put(report)
-        self.log.info("detection_done", soundings=result.soundings, targets=len(report.targets),
-                      gaps=len(report.gaps), detect_s=round(detect_s, 3),
-                      stages={k: round(v, 3) for k, v in result.timings.items()})
-        self.ctx.detail = (f"{len(report.targets)} targets, {len(report.gaps)} gaps from "
-                           f"{result.soundings} soundings, {self.survey.refused} refused")
-        await until_cancelled()  # the retained report is served by this publisher
+            self.reports += 1
+        self.log.info("detection_done", seq=report.seq, during=during, label=label,
+                      soundings=result.soundings, targets=len(report.targets),
+                      new=result.new_ids, gaps=len(report.gaps), detect_s=round(detect_s, 4),
+                      latency_s=round(time.perf_counter() - since, 4),
+                      rejected=len(result.rejected), changed_cells=result.changed_cells,
+                      stages={k: round(v, 4) for k, v in result.timings.items()})
+        self.ctx.detail = (f"report {report.seq}: {len(report.targets)} targets, "
+                           f"{len(report.gaps)} gaps from {result.soundings} soundings, "
+                           f"{self.buffer.refused} refused")
+        return report
+
+
+def to_message(result: DetectResult, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
+               during: str = "survey",
+               found: dict[int, tuple[float, str]] | None = None) -> DetectionReport:
+    found = found or {}
+    return DetectionReport(
+        t_s=t_s, seq=seq, during=during, new_ids=list(result.new_ids),
+        soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
+        targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
+                                yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,
+                                points=t.points, found_t_s=found.get(t.id, (t_s, during))[0],
+                                found_in=found.get(t.id, (t_s, during))[1])
+                 for t in result.targets],
+        gaps=[CoverageGap(id=g.id, polygon_m=g.polygon, area_m2=g.area, cells=cells)
+              for g, cells in zip(result.gaps, result.gap_cells, strict=True)],
+    )

@@ -1,7 +1,6 @@
-"""The survey's soundings as the detector keeps them: which pings it takes, until the cut.
-
-A reference per ping and one concatenation at the end, so that keeping a survey costs no
-copies while it runs.
+"""The pings the detector takes, until a worker takes them: kept as they come (a reference
+each, no copies), checked for plausibility, up to a limit, and handed over in ping order up
+to a given ping (the survey's last) or all of them.
 """
 
 from __future__ import annotations
@@ -34,20 +33,20 @@ class Taken:
     implausible: str | None = None
 
 
-class SurveySoundings:
-    """The soundings of the survey's pings, up to `max_soundings`, until `cut()`."""
+class PingBuffer:
+    """The soundings of the pings taken, up to `max_soundings` over the whole mission."""
 
     def __init__(self, max_range_m: float, max_soundings: int) -> None:
         self.max_range_m = max_range_m
         self.max_soundings = max_soundings
-        self.chunks: list[np.ndarray] = []
-        self.count = 0
+        self.waiting: list[tuple[int, np.ndarray]] = []  # (seq, soundings) not yet taken
+        self.count = 0  # soundings kept in all
+        self.pings = 0  # pings kept in all
         self.refused = 0
-        self.is_cut = False
+        self.last_seq = 0  # the highest ping number seen, kept or not
 
     def add(self, ping: MultibeamPing) -> Taken:
-        if self.is_cut:
-            return Taken(False)  # the backseat's own passes are not the survey's
+        self.last_seq = max(self.last_seq, ping.seq)
         why = plausible(ping, self.max_range_m)
         if why is not None:
             self.refused += 1
@@ -55,18 +54,24 @@ class SurveySoundings:
         if self.count + len(ping.soundings) > self.max_soundings:
             self.refused += 1
             return Taken(False)
-        self.chunks.append(ping.soundings)
+        self.waiting.append((ping.seq, ping.soundings))
         self.count += len(ping.soundings)
+        self.pings += 1
         return Taken(True)
 
     @property
-    def pings(self) -> int:
-        return len(self.chunks)
+    def waiting_soundings(self) -> int:
+        return sum(len(s) for _, s in self.waiting)
 
-    def cut(self) -> np.ndarray:
-        """Stop taking pings; every sounding kept, (N, 3), and the store emptied."""
-        self.is_cut = True
-        soundings = (np.concatenate(self.chunks) if self.chunks
-                     else np.zeros((0, 3), np.float32))
-        self.chunks = []
-        return soundings
+    def take(self, up_to_seq: int | None = None) -> np.ndarray:
+        """The waiting soundings (N, 3) of pings up to `up_to_seq` (all: None), in ping order;
+        later ones keep waiting."""
+        if up_to_seq is None:
+            taken, self.waiting = self.waiting, []
+        else:
+            taken = [w for w in self.waiting if w[0] <= up_to_seq]
+            self.waiting = [w for w in self.waiting if w[0] > up_to_seq]
+        taken.sort(key=lambda w: w[0])
+        if not taken:
+            return np.zeros((0, 3), np.float32)
+        return np.concatenate([s for _, s in taken])

@@ -18,7 +18,7 @@ import numpy as np
 import structlog
 
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, Mode
 from schemas.mission import MissionCheckpoint, MissionStatus, Phase, SubareaState
 from schemas.nav import NavState
@@ -34,7 +34,7 @@ from schemas.planning import (
 )
 from services.mission_handler.ordering import order
 from services.mission_handler.params import HandlerParams
-from services.mission_handler.subareas import densify, line_heading, subareas
+from services.mission_handler.subareas import densify, inspection, line_heading, subareas
 
 PLAN_OVERHEAD_S = 1.5  # wall, on top of a query's budget: smoothing, workers, messages
 HOLD_SLACK_S = 20.0  # mission: a hold longer than needed by this much is cut
@@ -85,11 +85,16 @@ class AskPlanner:
 
 
 @dataclass(frozen=True)
+class AskDetector:
+    request: DetectRequest
+
+
+@dataclass(frozen=True)
 class SaveCheckpoint:
     state: MissionCheckpoint
 
 
-Action = SendPath | SendCommand | AskPlanner | SaveCheckpoint
+Action = SendPath | SendCommand | AskPlanner | AskDetector | SaveCheckpoint
 
 
 @dataclass(frozen=True)
@@ -142,6 +147,9 @@ class MissionCore:
         self._last_planning_s = 0.0
         self.plan_walls: list[float] = []  # wall s from asking to the answer, the latest last
         self._waited_from = math.inf  # wall s: since when the detection is waited for
+        # Detection again after each pass flown: (during, label) wanted, and the label asked.
+        self.detect_wanted: list[tuple[str, str]] = []
+        self.detect_asked: str | None = None
         self._bathymetry_until = -math.inf  # wall s: no query before, without bathymetry
         self._out: list[Action] = []
         if self.resuming:
@@ -164,11 +172,29 @@ class MissionCore:
         return self._advance(now)
 
     def on_detection(self, report: DetectionReport, now: Now) -> list[Action]:
-        if self.report is None:
+        """A report, from the bus or as the answer to a DETECT query: the first makes the
+        subareas; a later one adds an inspection for each target not seen before."""
+        if self.report is None or report.seq > self.report.seq:
             self.report = report
             self.report_wall_s = now.wall_s
-            self.log.info("detection_received", targets=len(report.targets),
+            self.log.info("detection_received", seq=report.seq, during=report.during,
+                          targets=len(report.targets), new=report.new_ids,
                           gaps=len(report.gaps), detect_s=report.detect_s)
+            if self.state.detection is not None:  # the subareas are made: this is an update
+                self.state.detection = report
+                self._add_inspections(report)
+                self._save()
+        return self._advance(now)
+
+    def on_detect_answered(self, report: DetectionReport | None, reason: str,
+                           now: Now) -> list[Action]:
+        """The DETECT query came back: with a report, or failed (`reason`), when the mission
+        goes on with what it has."""
+        if report is None:
+            self.log.warning("detect_failed", label=self.detect_asked, reason=reason)
+        self.detect_asked = None
+        if report is not None:
+            return self.on_detection(report, now)
         return self._advance(now)
 
     def on_bathymetry(self, model: BathymetryModel, now: Now) -> list[Action]:
@@ -261,6 +287,7 @@ class MissionCore:
                 return
         if self.phase in (Phase.WAITING, Phase.HANDOVER):
             self.phase = Phase.PLANNING
+        self._ask_detector(now)
         if self.bathymetry is None and now.wall_s < self._bathymetry_until and not self.lost:
             return
         while True:
@@ -280,7 +307,38 @@ class MissionCore:
             self._plan_next(now)
         if any(s.status == "planned" for s in state.subareas):
             return  # all planned: wait until they are flown
+        if self.detect_wanted or self.detect_asked is not None:
+            return  # the last pass may have shown a target: wait for the detector's word
         self._mission_done(now)
+
+    def _ask_detector(self, now: Now) -> None:
+        """Ask for one detection over the passes flown since the last (one query at a time;
+        the newest pass covers the older ones)."""
+        if not self.detect_wanted or self.detect_asked is not None:
+            return
+        kinds = {during for during, _ in self.detect_wanted}
+        during = "fill" if "fill" in kinds else "inspection"
+        label = self.detect_wanted[-1][1]
+        self.detect_wanted.clear()
+        self.detect_asked = label
+        self._out.append(AskDetector(DetectRequest(t_s=now.t_s, during=during, label=label)))
+
+    def _add_inspections(self, report: DetectionReport) -> None:
+        """An inspection pass for each target no subarea has inspected or will (never one
+        twice), flown next: the vehicle is near where it was found."""
+        known = {s.ref_id for s in self.state.subareas if s.kind == "inspect"}
+        fresh = [t for t in report.targets if t.id not in known]
+        if not fresh:
+            return
+        subs = self.state.subareas
+        at = next((k for k, s in enumerate(subs) if s.status == "pending"), len(subs))
+        for t in fresh:
+            sub = inspection(t, self.spec)
+            subs.insert(at, SubareaState(label=sub.label, kind=sub.kind, ref_id=sub.ref_id,
+                                         lines=list(sub.lines)))
+            at += 1
+            self.log.info("target_new", id=t.id, found_in=t.found_in, t_s=t.found_t_s,
+                          center_m=[round(c, 1) for c in t.center_m])
 
     def _make_subareas(self, now: Now) -> bool:
         report = self.report
@@ -398,6 +456,8 @@ class MissionCore:
         if self.state.handover_t_s is None or self.state.mission_done:
             return False
         if not self.state.subareas or (self.job is not None and self.job.asked is not None):
+            return True
+        if self.detect_asked is not None:
             return True
         all_planned = all(s.status != "pending" for s in self.state.subareas)
         return all_planned and self.job is None and self.queued_ahead_s() < FINAL_APPROACH_S
@@ -581,6 +641,8 @@ class MissionCore:
                 s.status = "done"
                 changed = True
                 self.log.info("subarea_done", label=s.label)
+                self.detect_wanted.append(("fill" if s.kind == "fill" else "inspection",
+                                           s.label))
         if changed:
             self._save()
 

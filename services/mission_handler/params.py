@@ -13,6 +13,9 @@ class HandlerParams(Model):
     checkpoint: str | None = Field(None, description="progress file; resumed when present")
     plan_budget_s: float = Field(1.0, gt=0, description="planner budget per query, wall s")
     plan_timeout_s: float = Field(15.0, gt=0, description="give up on a query after, wall s")
+    detect_timeout_s: float = Field(
+        30.0, gt=0, description="give up on detecting again after a pass, wall s; the mission "
+        "goes on with what it has")
     first_plan_s: float = Field(
         3.0, gt=0, description="expected wall time from handover to the first plan: detection "
         "and one query; the first straight path is that long in mission time")

@@ -1,9 +1,10 @@
 """The mission handler as a service: the wiring around its core (`core.py`, the decisions).
 
-What it hears (frontseat events, the detection report and bathymetry, the follower's progress,
-plan replies, a tick ten times a wall second) goes through one inbox into the core, with the
-newest navigation and frontseat status; what the core returns is done here: paths to
-the follower, commands to the frontseat, queries to the planner, the checkpoint saved.
+What it hears (frontseat events, the detection reports and bathymetry, the follower's progress,
+plan and detect replies, a tick ten times a wall second) goes through one inbox into the core,
+with the newest navigation and frontseat status; what the core returns is done here: paths to
+the follower, commands to the frontseat, queries to the planner and the detector, the
+checkpoint saved.
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ from runtime.bus import QueryFailed
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.files import FileError
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionCheckpoint, MissionSetup
 from schemas.planning import PathProgress, PlanReply, PlanRequest
 from schemas.topics import (
     BATHYMETRY,
+    DETECT,
     DETECTION,
     FOLLOW_PATH,
     FRONTSEAT_COMMAND,
@@ -38,6 +40,7 @@ from schemas.topics import (
 from services.mission_handler.checkpoint import load_checkpoint, save_checkpoint
 from services.mission_handler.core import (
     Action,
+    AskDetector,
     AskPlanner,
     MissionCore,
     Now,
@@ -58,6 +61,12 @@ class PlanFailed:
     detail: str
 
 
+@dataclass(frozen=True)
+class DetectAnswered:
+    report: DetectionReport | None  # None: the query failed, for `reason`
+    reason: str = ""
+
+
 class Tick:
     pass
 
@@ -65,7 +74,8 @@ class Tick:
 class MissionHandler(Service):
     name = "mission"
     Params = HandlerParams
-    reads = (FRONTSEAT_EVENT, FRONTSEAT_STATUS, NAV, DETECTION, BATHYMETRY, PATH_PROGRESS, PLAN)
+    reads = (FRONTSEAT_EVENT, FRONTSEAT_STATUS, NAV, DETECTION, BATHYMETRY, PATH_PROGRESS, PLAN,
+             DETECT)
     writes = (FOLLOW_PATH, FRONTSEAT_COMMAND, MISSION_STATUS)
 
     @classmethod
@@ -106,6 +116,8 @@ class MissionHandler(Service):
                     actions = core.on_plan_failed(request_id, reason, detail, now)
                 case PlanReply():
                     actions = core.on_plan_reply(item, now)
+                case DetectAnswered(report, reason):
+                    actions = core.on_detect_answered(report, reason, now)
                 case FrontseatEvent():
                     actions = core.on_event(item, now)
                 case DetectionReport():
@@ -129,6 +141,8 @@ class MissionHandler(Service):
                     self.commands.put(message)
                 case AskPlanner(request):
                     self.queries.create_task(self._ask(request))
+                case AskDetector(request):
+                    self.queries.create_task(self._ask_detector(request))
                 case SaveCheckpoint(state):
                     self._save(state)
 
@@ -139,6 +153,15 @@ class MissionHandler(Service):
             self.inbox.put_nowait(PlanFailed(request.request_id, exc.reason, exc.detail))
             return
         self.inbox.put_nowait(reply)
+
+    async def _ask_detector(self, request: DetectRequest) -> None:
+        try:
+            report = await self.ctx.query(DETECT, request,
+                                          timeout_s=self.params.detect_timeout_s)
+        except QueryFailed as exc:
+            self.inbox.put_nowait(DetectAnswered(None, f"{exc.reason}: {exc.detail}"[:300]))
+            return
+        self.inbox.put_nowait(DetectAnswered(report))
 
     async def _tick(self) -> None:
         while True:

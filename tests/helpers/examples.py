@@ -10,7 +10,7 @@ from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
 from schemas.clock import ClockTick
 from schemas.compute import ComputeState
-from schemas.detection import CoverageGap, DetectedTarget, DetectionReport
+from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, Mode
 from schemas.health import Health, TopicCounters
 from schemas.log import LogRecord
@@ -63,13 +63,17 @@ EXAMPLES: dict[type[Message], Callable[[], Message]] = {
         beams=256, soundings=_SOUNDINGS,
     ),
     DetectionReport: lambda: DetectionReport(
-        t_s=901.0, soundings=1_234_567, cell_m=5.0,
+        t_s=1310.0, seq=2, during="fill", new_ids=[1], soundings=1_234_567, cell_m=5.0,
         targets=[DetectedTarget(id=0, center_m=(120.0, 180.0), size_m=(14.0, 12.0, 3.0),
-                                yaw_rad=0.52, top_depth_m=42.0, points=4000)],
+                                yaw_rad=0.52, top_depth_m=42.0, points=4000, found_t_s=901.0),
+                 DetectedTarget(id=1, center_m=(60.0, 215.0), size_m=(20.0, 8.0, 5.0),
+                                yaw_rad=1.2, top_depth_m=38.0, points=900, found_t_s=1310.0,
+                                found_in="fill")],
         gaps=[CoverageGap(id=0, polygon_m=[(0, 200), (300, 200), (300, 230), (0, 230)],
                           area_m2=9000.0, cells=360)],
         detect_s=0.4,
     ),
+    DetectRequest: lambda: DetectRequest(t_s=1309.5, during="fill", label="fill:0"),
     BathymetryModel: lambda: _BATHY,
     PlanRequest: lambda: PlanRequest(
         request_id="r-1", start=Pose(north_m=0, east_m=0, depth_m=10, heading_rad=0),

@@ -1,11 +1,11 @@
-"""Which pings the detector keeps of the survey, and what it hands to detection."""
+"""Which pings the detector keeps, and how it hands them to detection."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from schemas.multibeam import MultibeamPing
-from services.detector.soundings import SurveySoundings, plausible
+from services.detector.soundings import PingBuffer, plausible
 
 
 def ping(seq: int, soundings, beams: int = 256) -> MultibeamPing:
@@ -25,33 +25,29 @@ def test_plausible_pings_pass_and_impossible_ones_say_why():
     assert "beyond the sonar's 150 m" in plausible(ping(0, [[5000.0, 0.0, 30.0]]), 150.0)
 
 
-def test_kept_pings_are_concatenated_at_the_cut_and_later_ones_ignored():
-    survey = SurveySoundings(150.0, 1000)
-    assert survey.add(ping(0, below(3))).kept
-    assert survey.add(ping(1, below(4))).kept
-    assert (survey.count, survey.pings, survey.refused) == (7, 2, 0)
-    soundings = survey.cut()
-    assert soundings.shape == (7, 3) and soundings.dtype == np.float32
-    after = survey.add(ping(2, below(5)))
-    assert not after.kept and after.implausible is None  # the backseat's own passes
-    assert (survey.count, survey.refused) == (7, 0)
+def test_pings_are_taken_in_ping_order_up_to_a_ping_and_the_rest_wait():
+    buf = PingBuffer(150.0, 1000)
+    for seq, n in ((2, 4), (1, 3), (4, 5), (3, 2)):  # arriving out of order
+        assert buf.add(ping(seq, below(n, depth=float(seq)))).kept
+    survey = buf.take(up_to_seq=3)
+    assert survey.dtype == np.float32
+    assert list(survey[:, 2]) == [1.0] * 3 + [2.0] * 4 + [3.0] * 2
+    assert (buf.count, buf.pings, buf.last_seq, buf.waiting_soundings) == (14, 4, 4, 5)
+    assert list(buf.take()[:, 2]) == [4.0] * 5
+    assert buf.take().shape == (0, 3)
 
 
 def test_an_implausible_ping_is_refused_with_its_reason():
-    survey = SurveySoundings(150.0, 1000)
-    taken = survey.add(ping(0, [[5000.0, 0.0, 30.0]]))
+    buf = PingBuffer(150.0, 1000)
+    taken = buf.add(ping(1, [[5000.0, 0.0, 30.0]]))
     assert not taken.kept and "beyond" in taken.implausible
-    assert survey.refused == 1 and survey.count == 0
+    assert buf.refused == 1 and buf.count == 0 and buf.last_seq == 1
 
 
 def test_beyond_the_limit_pings_are_refused_quietly():
-    survey = SurveySoundings(150.0, max_soundings=10)
-    assert survey.add(ping(0, below(8))).kept
-    full = survey.add(ping(1, below(3)))
+    buf = PingBuffer(150.0, max_soundings=10)
+    assert buf.add(ping(1, below(8))).kept
+    full = buf.add(ping(2, below(3)))
     assert not full.kept and full.implausible is None
-    assert survey.add(ping(2, below(2))).kept  # what still fits is kept
-    assert (survey.count, survey.refused) == (10, 1)
-
-
-def test_a_survey_without_pings_gives_no_soundings():
-    assert SurveySoundings(150.0, 10).cut().shape == (0, 3)
+    assert buf.add(ping(3, below(2))).kept  # what still fits is kept
+    assert (buf.count, buf.refused) == (10, 1)

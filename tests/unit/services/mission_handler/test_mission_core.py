@@ -17,6 +17,7 @@ from schemas.mission import MissionCheckpoint, MissionSpec, Phase
 from schemas.nav import NavState
 from schemas.planning import PathProgress, PlanReply, Route
 from services.mission_handler.core import (
+    AskDetector,
     AskPlanner,
     MissionCore,
     Now,
@@ -273,18 +274,59 @@ def test_an_answer_to_a_question_no_longer_asked_is_ignored():
     assert c.job is not None and c.job.asked == req.request_id
 
 
-def test_when_every_subarea_is_flown_it_says_mission_done():
+def flown(c: MissionCore, sent, t=1500.0) -> list:
+    done = [p.path.path_id for p in sent]
+    return c.on_progress(PathProgress(t_s=t, path_id=None, along_m=0, length_m=0,
+                                      cross_track_m=0, queued=0, done=done), now(t=t))
+
+
+def detect_asks(actions) -> list:
+    return [a.request for a in actions if isinstance(a, AskDetector)]
+
+
+def test_when_every_subarea_is_flown_and_detected_again_it_says_mission_done():
     c, req = planning()
     sent = fly_all(c, req)
     assert all(s.status == "planned" for s in c.state.subareas)
     assert commands(c.on_tick(now())) == []  # planned is not flown
-    done = [p.path.path_id for p in sent]
-    out = c.on_progress(PathProgress(t_s=1500, path_id=None, along_m=0, length_m=0,
-                                     cross_track_m=0, queued=0, done=done), now(t=1500.0))
-    (cmd,) = commands(out)
+    out = flown(c, sent)
+    assert commands(out) == []  # the passes may have shown something: the detector first
+    (ask,) = detect_asks(out)
+    assert ask.during == "fill"  # a fill and an inspection flown: the fill's word counts
+    assert c.awaiting_computation()
+    again = report().model_copy(update={"seq": 1, "t_s": 1501.0, "during": "fill"})
+    (cmd,) = commands(c.on_detect_answered(again, "", now(t=1501.0)))
     assert cmd.kind == "mission_done" and "2 of 2 subareas done" in cmd.reason
     assert c.state.mission_done and c.phase is Phase.DONE
     assert all(s.status == "done" for s in c.state.subareas)
+
+
+def test_a_target_found_during_the_fill_is_inspected_once_before_mission_done():
+    c, req = planning()
+    sent = fly_all(c, req)
+    flown(c, sent)
+    found = DetectedTarget(id=7, center_m=(150.0, 220.0), size_m=(20.0, 8.0, 5.0),
+                           yaw_rad=1.0, top_depth_m=38.0, points=900, found_t_s=1501.0,
+                           found_in="fill")
+    first = report()
+    again = first.model_copy(update={"seq": 1, "t_s": 1501.0, "during": "fill", "new_ids": [7],
+                                     "targets": [*first.targets, found]})
+    out = c.on_detect_answered(again, "", now(t=1501.0))
+    assert commands(out) == []
+    added = [s for s in c.state.subareas if s.ref_id == 7 and s.kind == "inspect"]
+    assert len(added) == 1
+    assert [r.request_id.split("/")[0] for r in asks(out)] == ["inspect:7"]  # flown next
+    # The same report again (from the bus) adds nothing: never one target twice.
+    c.on_detection(again, now(t=1502.0))
+    assert sum(s.ref_id == 7 and s.kind == "inspect" for s in c.state.subareas) == 1
+    assert not c.state.mission_done
+
+
+def test_a_detector_that_does_not_answer_leaves_the_mission_to_end_with_what_it_has():
+    c, req = planning()
+    flown(c, fly_all(c, req))
+    (cmd,) = commands(c.on_detect_answered(None, "timeout: no reply", now(t=1510.0)))
+    assert cmd.kind == "mission_done"
 
 
 def test_nothing_found_means_done_at_once():
