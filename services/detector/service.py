@@ -96,8 +96,9 @@ class Detector(Service):
             await pool.run(_start, spec, self.params.seed)
             # Ready once warm: warming on the survey's time would take the CPU from it.
             self.ctx.ready()
-            await run_with_daemons(self._survey_end(events), pings.feed(self._on_ping),
-                                   self._stream(), queries.serve(self._on_query, concurrency=1))
+            await run_with_daemons(queries.serve(self._on_query, concurrency=1),
+                                   self._survey_end(events), pings.feed(self._on_ping),
+                                   self._stream())
 
     def _on_ping(self, ping: MultibeamPing) -> None:
         taken = self.buffer.add(ping)
@@ -161,16 +162,19 @@ class Detector(Service):
             result = await self.pool.run(_feed, self.buffer.take(up_to_seq), True)
             detect_s = time.perf_counter() - started
             t = self.ctx.clock.now()
-            for k in result.new_ids:
+            # New since the last report published (the worker's own updates between reports
+            # may have seen them first).
+            new = [x.id for x in result.targets if x.id not in self.found]
+            for k in new:
                 self.found[k] = (t, during)
             report = to_message(result, t, self.params.mission.inspection.gap_cell, detect_s,
-                                self.reports, during, self.found)
+                                self.reports, during, self.found, new)
             self.ctx.publisher(BATHYMETRY).put(result.bathymetry.model_copy(update={"t_s": t}))
             self.ctx.publisher(DETECTION).put(report)
             self.reports += 1
         self.log.info("detection_done", seq=report.seq, during=during, label=label,
                       soundings=result.soundings, targets=len(report.targets),
-                      new=result.new_ids, gaps=len(report.gaps), detect_s=round(detect_s, 4),
+                      new=new, gaps=len(report.gaps), detect_s=round(detect_s, 4),
                       latency_s=round(time.perf_counter() - since, 4),
                       rejected=len(result.rejected), changed_cells=result.changed_cells,
                       stages={k: round(v, 4) for k, v in result.timings.items()})
@@ -181,11 +185,13 @@ class Detector(Service):
 
 
 def to_message(result: DetectResult, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
-               during: str = "survey",
-               found: dict[int, tuple[float, str]] | None = None) -> DetectionReport:
+               during: str = "survey", found: dict[int, tuple[float, str]] | None = None,
+               new_ids: list[int] | None = None) -> DetectionReport:
+    """The bus message of a result; `found`: when and in what each target id first came."""
     found = found or {}
     return DetectionReport(
-        t_s=t_s, seq=seq, during=during, new_ids=list(result.new_ids),
+        t_s=t_s, seq=seq, during=during,
+        new_ids=list(result.new_ids if new_ids is None else new_ids),
         soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
         targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
                                 yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,
