@@ -110,6 +110,11 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
     prof.legend(loc="lower left", fontsize=8)
     prof.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    # What the map marks, also in words in the file (PNG text), for readers and checks.
+    marked = "; ".join(f"T{t.id} at [{t.center[0]:.1f}, {t.center[1]:.1f}] found in the "
+                       f"{t.found_in or 'survey'} at t = {t.found_t or 0:.0f} s"
+                       for t in report.targets)
+    fig.savefig(path, dpi=110, metadata={"Title": f"{report.scenario}: {report.result}",
+                                         "Description": f"targets: {marked or 'none'}"})
     plt.close(fig)
     return path

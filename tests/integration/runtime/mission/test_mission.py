@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from PIL import Image
+from shapely.geometry import Point, Polygon
 
 from runtime.bus import Bus
 from schemas.files import load_yaml
@@ -110,6 +112,20 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
     assert kinds.count("inspect") >= len(scenario.targets) and "fill" in kinds
     png = (tmp / "map.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+    # A target in a gap the survey left is found by the fill, and the map says so; every
+    # other one by the survey. Either way it is reported after the survey's end.
+    end = report.handover.survey_end_t
+    words = Image.open(tmp / "map.png").text["Description"]
+    gaps = [Polygon(g.polygon) for g in report.gaps]
+    for truth in scenario.targets:
+        found = min(report.targets, key=lambda t: math.dist(t.center, truth.center))
+        hidden = any(g.contains(Point(truth.center)) for g in gaps)
+        assert found.found_in == ("fill" if hidden else "survey"), (found, truth, hidden)
+        assert found.found_t > end
+        assert f"T{found.id} at" in words and (f"found in the {found.found_in}" in words)
+        inspected = [p for p in report.plan if p.kind == "inspect"
+                     and p.target_or_gap_id == found.id]
+        assert len(inspected) == 1, report.plan  # once, never twice
     modes = [e.mode for e in report.timeline]
     assert modes[:4] == [Mode.DIVE, Mode.SURVEY, Mode.HANDOVER, Mode.BACKSEAT]
     assert modes[-2:] == [Mode.SURFACE, Mode.ENDED]
