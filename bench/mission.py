@@ -60,7 +60,8 @@ def row(speed: float, hogs: int, status: int, r: MissionReport) -> list[str]:
             f"{tm.real_time_factor or 0:.1f}", f"{mission_s:.0f}/{tm.wall_s:.0f}",
             str(tm.lockstep_waits), f"{tm.lockstep_wait_s:.2f}", str(tm.lockstep_lapses),
             f"{response:.1f}" if response is not None else "-",
-            f"{tm.detect_s:.2f}" if tm.detect_s is not None else "-",
+            f"{tm.detect_s:.3f}" if tm.detect_s is not None else "-",
+            f"{1e3 * tm.survey_to_report_s:.0f}" if tm.survey_to_report_s is not None else "-",
             f"{tm.first_plan_s:.3f}" if tm.first_plan_s else "-",
             f"{tm.total_plan_s:.3f}" if tm.total_plan_s else "-",
             f"{f.cross_track_rms_m:.2f}/{f.cross_track_max_m:.1f}" if f else "-"]
@@ -76,13 +77,15 @@ def main() -> None:
     hogs = [int(h) for h in args.hogs.split(",")]
     logging_setup.configure(service="bench", vehicle="auv1", level="error")
     head = ["speed", "hogs", "result", "loiter", "rtf", "mission/wall s", "waits",
-            "wait s", "lapses", "handover s", "detect s", "1st plan s", "plans s", "xtrack m"]
+            "wait s", "lapses", "handover s", "detect s", "report ms", "1st plan s", "plans s",
+            "xtrack m"]
     rows = [head]
     for n in hogs:
         for speed in speeds:
             rows.append(row(speed, n, *fly(Path(args.scenario), speed, n)))
     print(f"mission benchmark: {Path(args.scenario).stem}; rtf = mission s per wall s achieved; "
-          "waits = steps the frontseat held for the backseat\n")
+          "waits = steps the frontseat held for the backseat; report ms = wall from the "
+          "survey-done event to the survey's detection report, both as heard on the bus\n")
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     for r in rows:
         print("  " + "  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))

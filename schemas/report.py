@@ -71,6 +71,9 @@ class Timings(Model):
     lockstep_waits: int = Field(0, ge=0, description="steps held for the backseat's answer")
     lockstep_wait_s: float = Field(0.0, ge=0, description="wall time so held, s")
     lockstep_lapses: int = Field(0, ge=0, description="graces missed: time went on")
+    survey_to_report_s: float | None = Field(
+        None, description="wall s from the survey-done event to the survey's detection report, "
+        "both as heard on the bus")
 
 
 class Following(Model):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+import time
 from dataclasses import dataclass, field
 
 from runtime.bus import Bus
@@ -74,6 +75,8 @@ class MissionListener:
     paths: list[FollowPath] = field(default_factory=list)
     detection: DetectionReport | None = None  # the latest report
     survey_detection: DetectionReport | None = None  # the survey's (its gaps are the mission's)
+    _survey_heard_s: float | None = None  # wall (monotonic): survey_done heard...
+    _report_heard_s: float | None = None  # ...and the survey's report
     status: FrontseatStatus | None = None
     mission: MissionStatus | None = None
     nav: NavState | None = None
@@ -141,13 +144,20 @@ class MissionListener:
     def _on_detection(self, report: DetectionReport) -> None:
         if self.detection is None or report.seq >= self.detection.seq:
             self.detection = report
-        if report.seq == 0:
+        if report.seq == 0 and self.survey_detection is None:
             self.survey_detection = report
+            self._report_heard_s = time.monotonic()
+
+    def _survey_to_report_s(self) -> float | None:
+        if self._survey_heard_s is None or self._report_heard_s is None:
+            return None
+        return round(self._report_heard_s - self._survey_heard_s, 4)
 
     def _on_event(self, ev: FrontseatEvent) -> None:
         self.events.append(ev)
         if ev.kind == "survey_done":
             self.survey_end_s = ev.t_s
+            self._survey_heard_s = time.monotonic()
 
     # -- the report -------------------------------------------------------------------------
 
@@ -234,7 +244,8 @@ class MissionListener:
                             real_time_factor=st.real_time_factor if st else None,
                             lockstep_waits=st.lockstep_waits if st else 0,
                             lockstep_wait_s=st.lockstep_wait_s if st else 0.0,
-                            lockstep_lapses=st.lockstep_lapses if st else 0),
+                            lockstep_lapses=st.lockstep_lapses if st else 0,
+                            survey_to_report_s=self._survey_to_report_s()),
             timeline=timeline or self.timeline(),
             following=Following(
                 cross_track_rms_m=round(math.sqrt(sum(c * c for c in self.cross_track)

@@ -93,7 +93,9 @@ def summary(report: MissionReport) -> str:
     for t in report.targets:
         lines.append(f"    target {t.id}: centre [{t.center[0]:.1f}, {t.center[1]:.1f}], "
                      f"{t.size[0]:.1f} x {t.size[1]:.1f} x {t.size[2]:.1f} m, yaw {t.yaw:.0f} deg, "
-                     f"top {t.top_depth:.1f} m")
+                     f"top {t.top_depth:.1f} m"
+                     + (f", found during the {t.found_in} at t = {t.found_t:.0f} s"
+                        if t.found_in not in (None, "survey") else ""))
     kinds = [p.kind for p in report.plan]
     lines += [
         f"  planned: {kinds.count('inspect')} inspection pass(es), {kinds.count('fill')} fill "
@@ -105,7 +107,9 @@ def summary(report: MissionReport) -> str:
         f"  time: {report.trajectory[-1][0] if report.trajectory else 0:.0f} s of mission in "
         f"{tm.wall_s:.0f} s wall (speed {speed_text(tm.speed)}"
         f"{f', achieved {tm.real_time_factor:g}' if tm.real_time_factor else ''}); detection "
-        f"{tm.detect_s if tm.detect_s is not None else float('nan'):.2f} s, planning "
+        f"{tm.detect_s if tm.detect_s is not None else float('nan'):.2f} s"
+        + (f" (report {1e3 * tm.survey_to_report_s:.0f} ms after the survey's end)"
+           if tm.survey_to_report_s is not None else "") + ", planning "
         f"{tm.total_plan_s if tm.total_plan_s is not None else 0:.2f} s",
         f"  lockstep: {tm.lockstep_waits} step(s) held for the backseat, "
         f"{tm.lockstep_wait_s:.2f} s wall in all; {tm.lockstep_lapses} grace(s) missed",

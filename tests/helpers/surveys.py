@@ -10,6 +10,7 @@ import numpy as np
 
 from schemas.scenario import Scenario
 from sim_frontseat.multibeam import MultibeamSonar
+from sim_frontseat.passes import pings_along_lines
 from sim_frontseat.survey import lane_pieces
 from sim_frontseat.world import World
 
@@ -18,22 +19,12 @@ def lane_pings(scenario: Scenario, lanes: list[int] | None = None) -> list[np.nd
     """The soundings of each ping, lane after lane (`lanes`: those lanes only; default: the
     lanes the survey does not skip), with no sonar-off window."""
     sv = scenario.survey
-    heading = math.radians(sv.lane_heading)
-    pieces = lane_pieces(sv.area, sv.lane_spacing, heading)
+    pieces = lane_pieces(sv.area, sv.lane_spacing, math.radians(sv.lane_heading))
     if lanes is None:
         lanes = [k for k in range(len(pieces)) if k not in sv.skip_lanes]
-    world = World(scenario)
-    sonar = MultibeamSonar(scenario.multibeam, world, scenario.seed)
-    step = scenario.vehicle.speed / scenario.multibeam.rate
-    out = []
-    for k in lanes:
-        for a, b in pieces[k]:
-            length = math.dist(a, b)
-            for s in np.arange(0.0, length + step / 2, step):
-                f = s / max(length, 1e-9)
-                n, e = a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])
-                out.append(sonar.ping(n, e, sv.depth, heading).astype(np.float32))
-    return out
+    sonar = MultibeamSonar(scenario.multibeam, World(scenario), scenario.seed)
+    lines = [((a[0], a[1], sv.depth), (b[0], b[1], sv.depth)) for k in lanes for a, b in pieces[k]]
+    return pings_along_lines(sonar, lines, scenario.vehicle.speed / scenario.multibeam.rate)
 
 
 def small(scenario: Scenario, north_m: float = 100.0, east_m: float = 120.0) -> Scenario:

@@ -11,13 +11,13 @@ import pytest
 
 from runtime.bus import Bus
 from runtime.codec import encode, encoding_of
-from schemas.detection import DetectionReport
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.geometry import contains
 from schemas.health import Health
 from schemas.mission import MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.scenario import Scenario
-from schemas.topics import BATHYMETRY, DETECTION, HEALTH, MULTIBEAM
+from schemas.topics import BATHYMETRY, DETECT, DETECTION, HEALTH, MULTIBEAM
 from sim_frontseat.world import World
 from tests.conftest import start_service
 from tests.helpers.backseat import start_frontseat
@@ -106,3 +106,17 @@ async def test_the_detector_finds_the_target_and_the_skipped_lane(procs, endpoin
     assert row.messages > 100
     assert rec.state == "running"
     assert "1 refused" in rec.detail  # the one 5 km away
+
+    # Asked again after a pass, it detects over the soundings since: the same target, the
+    # same id, nothing new; the answer is also published.
+    assert report.seq == 0 and report.during == "survey" and report.new_ids == [t.id]
+    again = await client.query(DETECT, DetectRequest(t_s=1.0, during="fill", label="fill:0"),
+                               timeout_s=30)
+    assert again.seq == 1 and again.during == "fill" and again.new_ids == []
+    assert again.soundings >= report.soundings  # the vehicle pings on, outside the area here
+    assert [x.id for x in again.targets] == [t.id]
+    assert math.dist(again.targets[0].center_m, truth.center) < 1.0
+    assert again.targets[0].found_in == "survey"
+    assert again.targets[0].found_t_s == pytest.approx(report.t_s)
+    published = await reports.next(timeout_s=10)
+    assert published.seq == 1
