@@ -12,7 +12,7 @@ mission handler would plan for every gap are flown straight and detected again. 
 more worlds with no target and a rough seabed (0.08-0.12 m) count false detections only.
 
 Prints recall by target height and footprint, with targets that lay in the survey's gaps
-apart; false detections per km2 of survey; centre and top-depth errors; and detection times
+(the survey sounded less of their top than the fill did) apart; false detections per km2 of survey; centre and top-depth errors; and detection times
 (the whole survey at once, the last streamed batch, and the update after the fill).
 """
 
@@ -117,9 +117,8 @@ def fly(world: Scenario) -> Outcome:
     final = live.update()
     out.fill_s = time.perf_counter() - t0
 
-    from shapely.geometry import Point, Polygon
-
-    gaps = [Polygon(g.polygon) for g in survey.gaps]
+    survey_pts = np.concatenate(pings)
+    fill_pts = np.concatenate(fill) if fill else np.zeros((0, 3))
     counts = live.store.counts
     grid = live.grid
     used = set()
@@ -129,7 +128,11 @@ def fly(world: Scenario) -> Outcome:
         footprint = t.size[0] * t.size[1] if box else math.pi * t.radius**2
         cell = (int((t.center[0] - grid.origin_n_m) // grid.cell_m) * grid.cols
                 + int((t.center[1] - grid.origin_e_m) // grid.cell_m))
-        truth = Truth(height, footprint, any(g.contains(Point(t.center)) for g in gaps),
+        # In a gap: the survey sounded less of its top than the fill did.
+        reach = 0.5 * min(t.size[0], t.size[1]) if box else t.radius
+        seen = [int((np.hypot(p[:, 0] - t.center[0], p[:, 1] - t.center[1]) < reach).sum())
+                for p in (survey_pts, fill_pts)]
+        truth = Truth(height, footprint, seen[0] < 0.5 * seen[1],
                       covered=bool(counts[cell] > 0))
         top = float(sim.world.seabed_depth(*t.center)) - height
         near = [(math.dist(d.center, t.center), k) for k, d in enumerate(final.targets)]

@@ -26,6 +26,7 @@ from services.detector.planes import (
     Grid,
     OwnFit,
     PlaneFit,
+    RefitCache,
     fit_own,
     plane_depth,
     settle,
@@ -77,7 +78,8 @@ class Detection:
     Soundings with a NaN or an infinity are dropped, and so are those beyond the plane grid
     (the area's bounding box and one cell round it); those in that margin still help fit the
     planes at the area's edge. A target counts when its box centre is inside the area; a gap
-    cell when its centre is. Soundings are kept as float32 (sub-millimetre within 100 km).
+    cell when its centre is. Soundings are kept as float64, so a float32 survey loses nothing
+    and one in float64 keeps every sounding in the cell it falls in.
     """
 
     def __init__(self, area: Sequence[Sequence[float]], cell: float = 5.0,
@@ -98,9 +100,10 @@ class Detection:
         self._dirty = np.zeros(self.grid.size, dtype=bool)
         self._fit: PlaneFit | None = None
         self._store_s = 0.0  # spent keeping soundings since the last update
+        self._refits: RefitCache = {}
         # Candidate soundings (above their cell's rim threshold), by cell, from the last update.
         self._cand_cells = np.zeros(0, dtype=np.int64)
-        self._cand_pts = np.zeros((0, 3), np.float32)
+        self._cand_pts = np.zeros((0, 3))
         self._cand_height = np.zeros(0, np.float32)
 
     def add(self, soundings: np.ndarray) -> None:
@@ -130,7 +133,7 @@ class Detection:
         t1 = time.perf_counter()
         timings["own_fit"] = t1 - t0
         fit = settle(self.grid, self.own, lambda cells: self.store.gather(cells)[0],
-                     self.min_target_height, self.seed)
+                     self.min_target_height, self.seed, self._refits)
         t2 = time.perf_counter()
         timings["neighbours"] = t2 - t1
         changed = self._changed_cells(fit, dirty)

@@ -210,15 +210,16 @@ class OwnFit:
     clear: np.ndarray  # (cells,) bool: one plane holds nearly all of its soundings
     tau_m: np.ndarray  # (cells,) its inlier threshold
     noise_m: np.ndarray  # (cells,) robust std of its soundings about its plane, NaN: no plane
+    counts: np.ndarray  # (cells,) the soundings it was fitted on
 
     @classmethod
     def empty(cls, cells: int, tau_m: float) -> OwnFit:
         return cls(np.zeros((cells, 3)), np.zeros(cells, bool), np.zeros(cells, bool),
-                   np.full(cells, tau_m), np.full(cells, np.nan))
+                   np.full(cells, tau_m), np.full(cells, np.nan), np.zeros(cells, np.int64))
 
     def update(self, cells: np.ndarray, new: OwnFit) -> None:
         """Take the listed cells' fits from `new` (a fit over the same grid)."""
-        for name in ("planes", "ok", "clear", "tau_m", "noise_m"):
+        for name in ("planes", "ok", "clear", "tau_m", "noise_m", "counts"):
             getattr(self, name)[cells] = getattr(new, name)[cells]
 
 
@@ -512,8 +513,9 @@ def fit_own(b: Binned, cells: np.ndarray, min_target_height_m: float, cell_m: fl
     """
     tau0 = 0.5 * min_target_height_m
     spread = 0.1 * cell_m
-    cells = cells[b.counts[cells] >= MIN_FIT_POINTS]
     out = OwnFit.empty(len(b.counts), tau0)
+    out.counts[cells] = b.counts[cells]
+    cells = cells[b.counts[cells] >= MIN_FIT_POINTS]
     if not len(cells):
         return out
     first, _, ok = _fit(b, cells, out.tau_m, spread, 1, (seed, FIRST))
@@ -530,8 +532,12 @@ def fit_own(b: Binned, cells: np.ndarray, min_target_height_m: float, cell_m: fl
     return out
 
 
+# A refitted cell's plane, kept with what it came from (its prediction, threshold and count).
+RefitCache = dict[int, tuple[bytes, np.ndarray, bool]]
+
+
 def settle(grid: Grid, own: OwnFit, soundings_of: Callable[[np.ndarray], Binned],
-           min_target_height_m: float, seed: int) -> PlaneFit:
+           min_target_height_m: float, seed: int, cache: RefitCache | None = None) -> PlaneFit:
     """The plane grid from every cell's own fit, checked against its neighbours, the rest
     filled in. soundings_of(cells): the soundings of those (sorted) cells, over the grid.
 
@@ -539,7 +545,9 @@ def settle(grid: Grid, own: OwnFit, soundings_of: Callable[[np.ndarray], Binned]
     above their neighbours. Every other cell is checked against the plane its trusted
     neighbours predict: its own plane stays if it agrees over the whole cell; otherwise it is
     refitted on its soundings near the prediction (the seabed beside a target), and a cell
-    left with too few takes the prediction itself. Only the refitted cells' soundings are read.
+    left with too few takes the prediction itself. Only the refitted cells' soundings are read,
+    and with a `cache` only those of cells whose prediction, threshold or count changed since
+    (a refit depends on those alone, so what the cache gives is what a refit would).
     """
     shape = (grid.rows, grid.cols)
     tau0 = 0.5 * min_target_height_m
@@ -561,19 +569,34 @@ def settle(grid: Grid, own: OwnFit, soundings_of: Callable[[np.ndarray], Binned]
         # inliers afterwards: re-selecting freely around a moving plane would let a target
         # that covers most of the cell, or its walls, pull the plane up.
         cells = np.flatnonzero(redo.ravel())
-        sub = soundings_of(cells)
-        near = np.abs(sub.depth_m - plane_depth(prior.reshape(-1, 3), sub)) < tau0
-        sub = _keep(sub, near)
-        f = prior.reshape(-1, 3).copy()
+        flat_prior = prior.reshape(-1, 3)
+        f = flat_prior.copy()
         ok1 = np.zeros(len(f), dtype=bool)
-        have = cells[sub.counts[cells] >= MIN_FIT_POINTS]
-        if len(have):
-            best = _ransac_thorough(sub, have, own.tau_m, (seed, REDO))
-            found = ~np.isnan(best[:, 0])
-            f[have[found]] = best[found]
-            ok1[have[found]] = True
-        for _ in range(REFINE_PASSES):
-            f, ok1 = _refine(sub, f, ok1, own.tau_m, spread)
+        keys = {int(c): np.concatenate([flat_prior[c], [own.tau_m[c], own.counts[c]]]).tobytes()
+                for c in cells}
+        known = cache if cache is not None else {}
+        hit = np.array([c in known and known[c][0] == keys[c] for c in cells.tolist()], bool)
+        for c in cells[hit].tolist():
+            f[c], ok1[c] = known[c][1], known[c][2]
+        todo = cells[~hit]
+        if len(todo):
+            sub = soundings_of(todo)
+            near = np.abs(sub.depth_m - plane_depth(flat_prior, sub)) < tau0
+            sub = _keep(sub, near)
+            have = todo[sub.counts[todo] >= MIN_FIT_POINTS]
+            mine = np.zeros(len(f), dtype=bool)
+            if len(have):
+                best = _ransac_thorough(sub, have, own.tau_m, (seed, REDO))
+                found = ~np.isnan(best[:, 0])
+                f[have[found]] = best[found]
+                mine[have[found]] = True
+            g = f.copy()
+            for _ in range(REFINE_PASSES):
+                g, mine = _refine(sub, g, mine, own.tau_m, spread)
+            f[todo], ok1[todo] = g[todo], mine[todo]
+            if cache is not None:
+                for c in todo.tolist():
+                    cache[c] = (keys[c], f[c].copy(), bool(ok1[c]))
         # A few soundings in a corner beside a target fix a plane's tilt worse than the
         # neighbours do: the refit may only adjust the prediction, not overrule it.
         refit = f.reshape(*shape, 3)
@@ -599,6 +622,8 @@ def local_noise(noise: np.ndarray, fallback_m: float) -> np.ndarray:
     none), widening the block until some do; fallback_m where the whole grid has none."""
     out = np.full(noise.shape, np.nan)
     for radius in (NEIGHBOUR_RADIUS, 2 * NEIGHBOUR_RADIUS, 4 * NEIGHBOUR_RADIUS):
+        if not np.isnan(out).any():
+            break
         offsets = [(di, dj) for di in range(-radius, radius + 1)
                    for dj in range(-radius, radius + 1)]
         votes = np.stack([_shifted(noise, di, dj, np.nan) for di, dj in offsets])

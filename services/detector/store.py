@@ -1,4 +1,5 @@
-"""Every sounding of the mission, kept by cell in arrival order, for detection as it goes.
+"""Every sounding of the mission, kept by cell in arrival order (float64: 24 bytes each, a
+few hundred MB for a day's survey), for detection as it goes.
 
 Soundings come in batches (a few pings each); each batch is sorted by cell into a segment, and
 segments of similar size are merged, as a log-structured merge tree does, so that a million
@@ -17,7 +18,7 @@ from services.detector.planes import Binned, Grid, bin_soundings, cell_ids, conc
 
 @dataclass
 class _Segment:
-    points: np.ndarray  # (n, 3) float32, sorted by cell, arrival order within a cell
+    points: np.ndarray  # (n, 3) float64, sorted by cell, arrival order within a cell
     counts: np.ndarray  # (cells,) per cell
     starts: np.ndarray  # (cells,) first index of each cell
 
@@ -45,7 +46,7 @@ class CellStore:
     def add(self, soundings: np.ndarray) -> np.ndarray:
         """Keep the finite soundings (N, 3) that fall inside the grid; the sorted ids of the
         cells they fell in."""
-        pts = np.asarray(soundings, dtype=np.float32).reshape(-1, 3)
+        pts = np.asarray(soundings, dtype=np.float64).reshape(-1, 3)
         pts = pts[np.isfinite(pts).all(axis=1)]
         g = self.grid
         cells = cell_ids(g, pts)
@@ -77,5 +78,5 @@ class CellStore:
             # Older segments come first, so a stable sort by cell keeps the arrival order.
             pts = pts[np.argsort(np.concatenate(keys), kind="stable")]
         else:
-            pts = np.zeros((0, 3), np.float32)
+            pts = np.zeros((0, 3))
         return bin_soundings(self.grid, pts), pts

@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 # A target must hold at least this many soundings. False echoes (spikes, fish, bubbles) come
 # alone or in small bunches of two or three. A lone one is dropped before clustering (see
@@ -58,7 +58,13 @@ def min_area_rect(ne: np.ndarray) -> Rect:
     pts = np.asarray(ne, dtype=np.float64)
     # About the mean, so that GEOS works on small numbers wherever the survey lies.
     mean = pts.mean(axis=0)
-    box = shapely.oriented_envelope(shapely.multipoints(pts - mean))
+    rel = pts - mean
+    if len(rel) > 8:  # the rectangle depends on the hull only: GEOS gets a few points
+        try:
+            rel = rel[ConvexHull(rel).vertices]
+        except QhullError:  # all in a line (or one point): GEOS handles those
+            pass
+    box = shapely.oriented_envelope(shapely.multipoints(rel))
     corners = shapely.get_coordinates(box)
     if len(corners) < 2:
         return Rect(mean + corners[0], np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, 0.0)
