@@ -119,11 +119,14 @@ class Detector(Service):
                    and time.monotonic() - started < BATCH_WALL_S):
                 await asyncio.sleep(0.05)
             async with self.lock:
-                cut = None if self.surveyed.is_set() else self.buffer.last_seq - UNSURE_PINGS
-                if self._survey_cut is None and self.buffer.waiting:
-                    await self.pool.run(_feed, self.buffer.take(cut), False)
-                elif self.surveyed.is_set() and self.buffer.waiting:
-                    await self.pool.run(_feed, self.buffer.take(), False)
+                if self.surveyed.is_set():
+                    batch = self.buffer.take()
+                elif self._survey_cut is None:
+                    batch = self.buffer.take(self.buffer.last_seq - UNSURE_PINGS)
+                else:
+                    continue  # the survey's report is being made: it takes what is left
+                if len(batch):
+                    await self.pool.run(_feed, batch, False)
 
     _survey_cut: int | None = None  # the survey's last ping, once its end is announced
 
