@@ -32,7 +32,7 @@ from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTI
 from services.detector.detection import DetectResult, Detection
 from services.detector.soundings import PingBuffer
 
-BATCH_WALL_S = 0.5  # pings wait at most this long before going to the worker
+BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
 SURVEY_PINGS_WAIT_S = 0.5  # wall: for the survey's last pings after its end is announced
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
