@@ -1,6 +1,7 @@
 """Targets keep their ids from report to report: a target seen again is the same target,
-refined, never a second one. A new box is the old target whose footprint it overlaps most
-(or, for thin ones, whose centre is nearest within MATCH_M); the rest get the next free ids.
+refined, never a second one. A new box is the old target whose footprint, grown by MATCH_M,
+it overlaps most (grown, so that two partial views of one object, a strip of it seen at a
+swath's edge and then another, still meet); the rest get the next free ids.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import shapely
 
 from schemas.report import ReportTarget
 
-MATCH_M = 2.0  # centres this close are the same object, whatever their boxes
+MATCH_M = 2.0  # footprints this close are the same object
 
 
 def footprint(t: ReportTarget) -> shapely.Polygon:
@@ -34,13 +35,13 @@ class Identities:
     def assign(self, targets: list[ReportTarget]) -> list[int]:
         """Give each target (in place) its id; the ids that are new."""
         pairs = []
+        old_fps = [footprint(old).buffer(MATCH_M) for old in self.last]
         for i, t in enumerate(targets):
-            fp = footprint(t)
+            fp = footprint(t).buffer(MATCH_M)
             for j, old in enumerate(self.last):
-                overlap = fp.intersection(footprint(old)).area
-                apart = math.dist(t.center, old.center)
-                if overlap > 0 or apart <= MATCH_M:
-                    pairs.append((-overlap, apart, i, j))
+                overlap = fp.intersection(old_fps[j]).area
+                if overlap > 0:
+                    pairs.append((-overlap, math.dist(t.center, old.center), i, j))
         pairs.sort()
         taken_new, taken_old = set(), set()
         for _, _, i, j in pairs:
