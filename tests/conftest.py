@@ -18,10 +18,19 @@ from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import Phase, settings
 
 from runtime.bus import Bus, BusConfig
 
 REPO = Path(__file__).resolve().parent.parent
+
+# A failing property test is reported with the example that failed, unshrunk: shrinking calls
+# the test hundreds of times, and hypothesis takes pytest-timeout's error for one more failure,
+# so a slow test could shrink on for many minutes past its timeout. HYPOTHESIS_PROFILE=shrink
+# (as when debugging one test) shrinks as usual.
+settings.register_profile("suite", phases=[Phase.explicit, Phase.reuse, Phase.generate])
+settings.register_profile("shrink")
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 # Credentials files of the routers the tests start go here, not into the user's ~/.auv.
 os.environ.setdefault("AUV_HOME", tempfile.mkdtemp(prefix="auv-test-home-"))
 
