@@ -12,7 +12,8 @@ mission handler would plan for every gap are flown straight and detected again. 
 more worlds with no target and a rough seabed (0.08-0.12 m) count false detections only.
 
 Prints recall by target height and footprint, with targets that lay in the survey's gaps
-(the survey sounded less of their top than the fill did) apart; false detections per km2 of survey; centre and top-depth errors; and detection times
+(the survey sounded less of their top than the fill did) apart; false detections per km2 of
+survey; centre and top-depth errors; and detection times
 (the whole survey at once, the last streamed batch, and the update after the fill).
 """
 
@@ -42,7 +43,6 @@ from sim_frontseat.multibeam import MultibeamSonar  # noqa: E402
 from sim_frontseat.passes import pings_along_lines  # noqa: E402
 from sim_frontseat.random_worlds import random_world  # noqa: E402
 from sim_frontseat.simulation import Simulation  # noqa: E402
-from sim_frontseat.world import World  # noqa: E402
 
 CENTRE_TOL_M = 2.0
 TOP_TOL_M = 0.5

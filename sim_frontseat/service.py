@@ -25,6 +25,7 @@ from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
+from schemas.compute import ComputeState
 from schemas.files import FileError, load_yaml
 from schemas.frontseat import Mode
 from schemas.mission import MissionSetup
@@ -49,6 +50,11 @@ LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
 STATUS_PERIOD_S = 1.0  # mission time
 LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
 FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
+# At the survey's end the backseat always computes (the detection, then the first plan), but
+# its word that it does is a message away: at speed K that hop alone would cost K times its
+# wall time. So the frontseat counts the handover itself as computing for this long (wall s),
+# by when the backseat's own states have long arrived and take over.
+HANDOVER_COMPUTE_S = 0.5
 
 
 class FrontseatParams(Model):
@@ -223,6 +229,7 @@ class SimFrontseat(Service):
         status = self.ctx.publisher(FRONTSEAT_STATUS)
         ticks = self.ctx.publisher(CLOCK)
         next_status = 0.0
+        p_compute = bool(self.params.compute_factor)
         ticks.put(clock.tick(sim.t, pace=min(clock.speed, UNMEASURED_PACE_MAX)))
         pacer = TickPacer(time.monotonic(), sim.t)
         status.put(self._status())
@@ -250,6 +257,10 @@ class SimFrontseat(Service):
             if step.ping is not None:
                 pings.put(step.ping)
             for ev in step.events:
+                if ev.kind == "survey_done" and p_compute:
+                    self.computing.on_state(ComputeState(
+                        service="frontseat", jobs=1, what="handover",
+                        lease_s=HANDOVER_COMPUTE_S), time.monotonic())
                 events.put(ev)
                 self.log.info("frontseat_event", kind=ev.kind, mode=ev.mode.value,
                               reason=ev.reason)

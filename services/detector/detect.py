@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from services.detector.detection import DetectResult, Detection
+from services.detector.detection import Detection, DetectResult
 
 
 def detect(

@@ -6,7 +6,6 @@ and least-squares refinements are array operations over all cells together.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 

@@ -29,7 +29,7 @@ from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
-from services.detector.detection import DetectResult, Detection
+from services.detector.detection import Detection, DetectResult
 from services.detector.soundings import PingBuffer
 
 BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
@@ -115,7 +115,8 @@ class Detector(Service):
         pings wait: they may turn out to be the backseat's, not the survey's."""
         while True:
             started = time.monotonic()
-            while (self.buffer.waiting_soundings < BATCH_SOUNDINGS
+            # A batch every BATCH_WALL_S, sooner when it is big: polled, as pings come fast.
+            while (self.buffer.waiting_soundings < BATCH_SOUNDINGS  # noqa: ASYNC110
                    and time.monotonic() - started < BATCH_WALL_S):
                 await asyncio.sleep(0.05)
             async with self.lock:

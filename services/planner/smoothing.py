@@ -35,8 +35,8 @@ BOX_SLACK_M = 0.5
 OBJECTIVE_PER_POINT = 0.03
 MAX_GRID = 80  # seabed grid nodes per side: CasADi's B-spline fit grows fast with the grid
 MAX_LONGER = 1.02  # a smoothed path more than 2% longer than the RRT* path is not an improvement
-RADIUS_CHECK = 0.95
-MIN_SOLVE_S = 0.05  # IPOPT is not started with less wall time than this left of the limit  # post-check: three-point turn radius at least this times min_turn_radius
+RADIUS_CHECK = 0.95  # post-check: three-point turn radius at least this times min_turn_radius
+MIN_SOLVE_S = 0.05  # IPOPT is not started with less wall time than this left of the limit
 IPOPT_OPTIONS = {
     "print_time": False,  # CasADi's timing table
     "ipopt.print_level": 0,

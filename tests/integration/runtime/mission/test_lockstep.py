@@ -22,9 +22,9 @@ from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_EVENT, HEALTH, SETPOINT
 from services.mission_handler.params import HandlerParams
 from services.planner.service import PlannerParams
+from sim_frontseat.random_worlds import random_world
 from tests.conftest import REPO
 from tests.helpers.hogs import cpu_hogs
-from sim_frontseat.random_worlds import random_world
 from tests.integration.runtime.mission.test_mission import (
     check_mission,
     run_auv,

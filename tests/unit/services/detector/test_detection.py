@@ -3,6 +3,7 @@ finds, and the significance rule that keeps seabed texture out."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -15,7 +16,7 @@ from services.detector import detect
 from services.detector.detection import Detection
 from services.detector.significance import Evidence, judge
 from services.detector.targets import TargetBox
-from sim_frontseat.clouds import BoxTarget, CylinderTarget, survey
+from sim_frontseat.clouds import BoxTarget, survey
 from sim_frontseat.random_worlds import random_world
 from tests.helpers.surveys import lane_pings, small
 from tests.unit.services.detector.test_detector import PLAN, SLOTS, seabed, target_at
@@ -40,7 +41,7 @@ def test_an_updated_detection_equals_one_over_the_same_soundings(objects, cuts, 
     pts = cloud.soundings
     bounds = [0, *sorted(int(c * len(pts)) for c in cuts), len(pts)]
     live = Detection(cloud.area, seed=3)
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+    for a, b in itertools.pairwise(bounds):
         live.add(pts[a:b])
         last = live.update()
     batch = detect(pts, cloud.area, seed=3)

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 from scipy.spatial import cKDTree
@@ -55,7 +55,8 @@ SLOTS = [(30.0, 35.0), (30.0, 105.0), (90.0, 35.0), (90.0, 105.0)]  # one target
 
 def examples(n: int) -> settings:
     """n surveys of ~0.1-0.2 s each (generation and detection): the file stays near 30 s."""
-    return settings(max_examples=n, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    return settings(max_examples=n, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
 def seabed(depth: float, slope: tuple[float, float], hills: list[Hill]) -> Seabed:
@@ -300,6 +301,16 @@ def check_gaps(cloud: Cloud, result, area: np.ndarray) -> None:
     assert not (deep_covered & in_gap).any(), "a gap reaches into covered ground"
 
 
+def extent(h: Rect | LShape | Disc) -> tuple[float, float, float, float]:
+    """(n0, e0, n1, e1) of a hole's bounding box."""
+    if isinstance(h, Rect):
+        return (h.n0, h.e0, h.n1, h.e1)
+    if isinstance(h, LShape):
+        return (min(h.a.n0, h.b.n0), min(h.a.e0, h.b.e0), max(h.a.n1, h.b.n1),
+                max(h.a.e1, h.b.e1))
+    return (h.n - h.radius, h.e - h.radius, h.n + h.radius, h.e + h.radius)
+
+
 hole = st.one_of(
     st.builds(lambda n, e, dn, de: Rect(n, e, n + dn, e + de),
               st.floats(5, 80), st.floats(5, 100), st.floats(8, 30), st.floats(8, 30)),
@@ -314,6 +325,11 @@ hole = st.one_of(
 @given(bed=beds, holes=st.lists(hole, max_size=3), skip=st.sampled_from([(), (1,), (3,)]),
        noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
 def test_gaps_match_the_holes_within_a_cell(bed, holes, skip, noise, seed):
+    # Holes apart by two cells at least: overlapping ones can enclose a covered island, which
+    # a gap's outline (all a report gives) cannot tell from the gap.
+    boxes = [extent(h) for h in holes]
+    assume(all(a[2] + 2 * CELL < b[0] or b[2] + 2 * CELL < a[0] or a[3] + 2 * CELL < b[1]
+               or b[3] + 2 * CELL < a[1] for i, a in enumerate(boxes) for b in boxes[i + 1:]))
     plan = replace(PLAN, noise_m=noise, skip_lanes=skip)
     cloud = survey(plan, bed, holes=holes, seed=seed)
     result = detect(cloud.soundings, cloud.area)
