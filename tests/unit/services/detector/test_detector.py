@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 from schemas.bathymetry import BathymetryModel
 from schemas.geometry import contains
 from schemas.report import ReportGap, ReportTarget
-from services.detector import detect
+from services.detector import detect as detect_any
 from services.detector.gaps import find_gaps
 from services.detector.targets import min_area_rect, rect_size_yaw
 from sim_frontseat.clouds import (
@@ -50,6 +50,13 @@ CELL = 5.0
 PLAN = Survey(n0=0.0, n1=120.0, e0=0.0, e1=140.0, lanes_e=(0.0, 35.0, 70.0, 105.0, 140.0),
               depth_m=8.0, beams=128, rate_hz=4.0)
 CENTRE = (60.0, 70.0)
+
+
+def detect(soundings, area, *args, **kw):
+    """detect() told the test survey's own ping spacing (speed over ping rate), as the service
+    tells it the mission's."""
+    kw.setdefault("ping_spacing", PLAN.speed_mps / PLAN.rate_hz)
+    return detect_any(soundings, area, *args, **kw)
 SLOTS = [(30.0, 35.0), (30.0, 105.0), (90.0, 35.0), (90.0, 105.0)]  # one target each
 
 
