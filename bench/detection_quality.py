@@ -38,6 +38,7 @@ from schemas.frontseat import Mode  # noqa: E402
 from schemas.mission import MissionSpec  # noqa: E402
 from schemas.scenario import BoxTarget, Scenario  # noqa: E402
 from services.detector.detection import Detection  # noqa: E402
+from services.detector.planes import cell_ids  # noqa: E402
 from services.mission_handler.subareas import fill_lanes  # noqa: E402
 from sim_frontseat.multibeam import MultibeamSonar  # noqa: E402
 from sim_frontseat.passes import pings_along_lines  # noqa: E402
@@ -126,8 +127,7 @@ def fly(world: Scenario) -> Outcome:
         box = isinstance(t, BoxTarget)
         height = t.size[2] if box else t.height
         footprint = t.size[0] * t.size[1] if box else math.pi * t.radius**2
-        cell = (int((t.center[0] - grid.origin_n_m) // grid.cell_m) * grid.cols
-                + int((t.center[1] - grid.origin_e_m) // grid.cell_m))
+        cell = int(cell_ids(grid, np.array([t.center]))[0])
         # In a gap: the survey sounded less of its top than the fill did.
         reach = 0.5 * min(t.size[0], t.size[1]) if box else t.radius
         seen = [int((np.hypot(p[:, 0] - t.center[0], p[:, 1] - t.center[1]) < reach).sum())

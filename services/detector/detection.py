@@ -27,6 +27,7 @@ from services.detector.planes import (
     OwnFit,
     PlaneFit,
     RefitCache,
+    cell_ids,
     fit_own,
     plane_depth,
     settle,
@@ -201,7 +202,8 @@ class Detection:
             boxes = [b for b, ok in zip(boxes, inside, strict=True) if ok]
         kept, rejected = [], []
         for box in boxes:
-            cell = self._cell_of(np.asarray(box.center_ne_m))
+            # Centres kept are inside the area, so inside the grid.
+            cell = int(cell_ids(self.grid, np.array([box.center_ne_m]))[0])
             evidence = Evidence(box, float(fit.local_noise_m.ravel()[cell]),
                                 self._density(cell), self.min_target_height)
             if judge(evidence):
@@ -223,12 +225,6 @@ class Detection:
                           g.cell_m)
         return ([ReportGap(id=k, polygon=x.polygon_ne_m, area=x.area_m2)
                  for k, x in enumerate(found)], [x.cells for x in found])
-
-    def _cell_of(self, ne: np.ndarray) -> int:
-        g = self.grid
-        i = int(np.clip((ne[0] - g.origin_n_m) // g.cell_m, 0, g.rows - 1))
-        j = int(np.clip((ne[1] - g.origin_e_m) // g.cell_m, 0, g.cols - 1))
-        return i * g.cols + j
 
     def _density(self, cell: int) -> float:
         """Soundings per m^2 of the seabed around a cell: the median of the 5 x 5 block's
