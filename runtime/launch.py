@@ -3,8 +3,10 @@
 `auv launch FILE` opens a Zenoh router (a session in router mode, so there is no separate
 binary), starts every service of the launch file as `auv service NAME` in its own process
 group, forwards their logs, restarts them per policy with back-off, and on Ctrl-C or
-SIGTERM stops them in reverse order (SIGINT, then SIGTERM, then SIGKILL). A service
-started here also stops by itself if the launcher dies, since its stdin closes.
+SIGTERM stops them in reverse order (SIGINT, then SIGTERM, then SIGKILL). A service's exit
+is seen at once (a pidfd, not its pipes, which a worker may still hold), and its group goes
+with it. A service started here also stops by itself if the launcher dies, since its stdin
+closes; what a killed launcher leaves, the next one on that endpoint ends (`security.Claim`).
 """
 
 from __future__ import annotations
@@ -22,14 +24,21 @@ from typing import IO, Any
 
 import structlog
 
-from runtime import security
+from runtime import plugins, security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.runner import EXIT_CONFIG
+from runtime.service import Service
 from schemas.files import FileError
 from schemas.launch import LaunchFile, ServiceSpec
 from schemas.security import TlsFiles
+from schemas.system import CLOCK, PRESENCE, SYSTEM_TOPICS
+from schemas.topic import QueryTopic, Topic
 
 TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
+DRAIN_S = 1.0  # after a service exits, its last output is read this long at most
+# What stops a launcher cleanly (a closed terminal too); only SIGKILL leaves anything, for the
+# next launcher on the endpoint to clean up.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def local_endpoint(endpoint: str) -> str:
@@ -60,6 +69,22 @@ def attach_hint(listen: list[str]) -> str:
     return "\n  ".join(lines)
 
 
+def access_of(cls: type[Service], name: str, vehicle: str) -> security.Access:
+    """What a service may send, from what its class declares: the topics it writes and its
+    own health, log and compute records; the queries it serves and those it reads; its
+    presence token."""
+    def key(t: Topic | QueryTopic) -> str:
+        return t.pattern.format(vehicle=vehicle,
+                                **{f: name if f == "service" else "*" for f in t.parts})
+
+    return security.Access(
+        publishes=tuple(key(t) for t in (*cls.writes, *SYSTEM_TOPICS)
+                        if isinstance(t, Topic) and (t in cls.writes or t is not CLOCK)),
+        serves=tuple(key(q) for q in cls.writes if isinstance(q, QueryTopic)),
+        asks=tuple(key(q) for q in cls.reads if isinstance(q, QueryTopic)),
+        tokens=(PRESENCE.format(vehicle=vehicle, service=name),))
+
+
 def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -> list[str]:
     cmd = [sys.executable, "-m", "runtime", "service", spec.service, "--name", spec.name,
            "--vehicle", launch.vehicle, "--clock", spec.clock or launch.clock,
@@ -70,6 +95,72 @@ def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -
     if spec.nice:
         cmd += ["--nice", str(spec.nice)]
     return cmd
+
+
+@dataclass(frozen=True)
+class Restart:
+    """A service that died and was started again."""
+
+    service: str
+    wall_s: float  # time.monotonic() of the death
+    exit_code: int
+    reason: str
+
+
+def exit_text(code: int) -> str:
+    """An exit status in words: a signal by its name."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+async def wait_exit(proc: asyncio.subprocess.Process, timeout_s: float | None = None) -> int | None:
+    """Wait until `proc` has exited, at most `timeout_s` wall seconds; its exit status (as
+    asyncio gives it: -N for signal N), or None on the timeout. asyncio's own wait() also
+    waits for the pipes to close, which never happens while a grandchild holds them; the
+    pidfd says the moment the process itself ends."""
+    if proc.returncode is not None:
+        return proc.returncode
+    loop = asyncio.get_running_loop()
+    try:
+        fd = os.pidfd_open(proc.pid)
+    except OSError:
+        fd = None  # already reaped: asyncio has its status
+    try:
+        if fd is not None:
+            gone = loop.create_future()
+            loop.add_reader(fd, lambda: gone.done() or gone.set_result(None))
+            try:
+                await asyncio.wait_for(gone, timeout_s)
+            except TimeoutError:
+                return None
+            finally:
+                loop.remove_reader(fd)
+            try:  # read the status, leaving the reaping to asyncio's child watcher
+                info = os.waitid(  # noqa: ASYNC222 - it has exited: this returns at once
+                    os.P_PIDFD, fd, os.WEXITED | os.WNOWAIT)
+            except ChildProcessError:
+                info = None
+            if info is not None:
+                return -info.si_status if info.si_code in (os.CLD_KILLED, os.CLD_DUMPED) \
+                    else info.si_status
+        # Reaped already: the watcher hands the status to the loop a moment later.
+        while proc.returncode is None:  # noqa: ASYNC110 - no event to wait on
+            await asyncio.sleep(0.005)
+        return proc.returncode
+    finally:
+        if fd is not None:
+            os.close(fd)
+
+
+def kill_group(pgid: int) -> None:
+    try:
+        os.killpg(pgid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
 
 
 @dataclass
@@ -99,16 +190,22 @@ class Supervisor:
         on_child_line: Callable[[str, dict[str, Any]], None] | None = None,
         tls: TlsFiles | None = None,
         claim: security.Claim | None = None,
+        clients: dict[str, security.Access] | None = None,
     ) -> None:
         self.launch = launch
         self.listen = listen or (launch.router.listen if launch.router else [])
         self.tls = tls
         self._claim = claim  # the router's endpoint, taken by `auv run` before it clears files
         self.credentials: Path | None = None  # the router's, while it runs
+        self.clients = clients or {}  # identities for clients that are not services (`auv run`)
+        self._own: set[str] = set()  # the services that join as themselves
         self.out = out or sys.stderr
         self.on_child_line = on_child_line
         self.log = structlog.get_logger("launch")
         self.children = [Child(spec) for spec in launch.services]
+        self.restarts: list[Restart] = []  # every restart, in order
+        self.on_restart: Callable[[Restart], None] | None = None
+        self.ended: tuple[str, int] | None = None  # the `ends_launch` service's name and exit
         self.finished = asyncio.Event()  # an `ends_launch` service exited on its own
         self.router_ready = asyncio.Event()  # the router listens: clients may join
         self.finish_status = 0
@@ -128,15 +225,25 @@ class Supervisor:
                 security.check_listen(self.listen, self.tls)
                 if self._claim is None:
                     self._claim = security.Claim(self.connect[0])
+                if any(self._claim.leftovers.values()):
+                    self.log.warning("cleaned_up_after_a_dead_launcher", **self._claim.leftovers)
+                access = dict(self.clients)
+                for child in self.children:
+                    cls = plugins.load(child.spec.service)
+                    if not cls.observer:  # an observer joins as the monitor
+                        access[child.spec.name] = access_of(cls, child.spec.name,
+                                                            self.launch.vehicle)
+                self._own = set(access) - set(self.clients)
                 self.credentials = security.create(
                     self._claim, self.launch.vehicle, self.listen,
-                    tls_root_ca=self.tls.ca if self.tls else None)
-                conf = security.router_config(self.credentials, self.tls)
+                    tls_root_ca=self.tls.ca if self.tls else None, services=sorted(access))
+                conf = security.router_config(self.credentials, self.tls, access)
                 router = await Bus.open(
                     BusConfig(mode="router", listen=tuple(self.listen), extra=conf),
                     self.launch.vehicle,
                 )
-            except (BusError, security.SecurityError, FileError, OSError) as exc:
+            except (BusError, security.SecurityError, FileError, OSError,
+                    plugins.ServiceNotFound) as exc:
                 self.log.error("router_failed", error=str(exc))
                 self._forget_credentials()
                 return EXIT_CONFIG
@@ -187,6 +294,7 @@ class Supervisor:
             if spec.ends_launch:
                 self.log.info("launch_finishing", instance=spec.name, exit_code=code)
                 self.finish_status = 0 if code == 0 else 1
+                self.ended = (spec.name, code)
                 self.finished.set()
                 return
             if ran_s >= spec.stable_after_s:
@@ -202,8 +310,12 @@ class Supervisor:
                                restarts=child.restarts)
                 return
             child.restarts += 1
+            restart = Restart(spec.name, time.monotonic(), code, exit_text(code))
+            self.restarts.append(restart)
+            if self.on_restart is not None:
+                self.on_restart(restart)
             self.log.warning("service_restarting", instance=spec.name, exit_code=code,
-                             in_s=round(delay, 2), restart=child.restarts)
+                             why=restart.reason, in_s=round(delay, 2), restart=child.restarts)
             await asyncio.sleep(delay)
             delay = min(delay * 2, spec.max_restart_delay_s)
 
@@ -211,7 +323,10 @@ class Supervisor:
         spec = child.spec
         env = {**os.environ, **spec.env}
         if self.credentials is not None:
-            env["AUV_CREDENTIALS"] = str(self.credentials)
+            # Its own identity alone; an observer the monitor's.
+            env["AUV_CREDENTIALS"] = str(
+                security.service_file(self.credentials, spec.name) if spec.name in self._own
+                else security.monitor_file(self.credentials))
         proc = await asyncio.create_subprocess_exec(
             *service_command(spec, self.launch, self.connect),
             stdin=asyncio.subprocess.PIPE,
@@ -223,17 +338,28 @@ class Supervisor:
         child.proc = proc
         child.starts += 1
         child.history.append(proc.pid)
+        if self._claim is not None:
+            self._claim.note_group(proc.pid)
         self.log.info("service_spawned", instance=spec.name, pid=proc.pid, start=child.starts)
         try:
             async with asyncio.TaskGroup() as tg:
                 assert proc.stdout is not None and proc.stderr is not None
-                tg.create_task(self._forward(spec.name, proc.stdout))
-                tg.create_task(self._forward(spec.name, proc.stderr))
-                code = await proc.wait()
+                reading = [tg.create_task(self._forward(spec.name, proc.stdout)),
+                           tg.create_task(self._forward(spec.name, proc.stderr))]
+                code = await wait_exit(proc)
+                assert code is not None
+                # Whatever it started dies with it (a worker pool, and its hold on the pipes).
+                kill_group(proc.pid)
+                _, late = await asyncio.wait(reading, timeout=DRAIN_S)
+                for t in late:
+                    t.cancel()
         except BaseException:
             # Cancelled while it runs: never leave it behind.
             await self._terminate(child)
             raise
+        finally:
+            if self._claim is not None:
+                self._claim.forget_group(proc.pid)
         child.last_exit = code
         return code
 
@@ -275,18 +401,12 @@ class Supervisor:
                 os.killpg(proc.pid, sig)
             except ProcessLookupError:
                 break
-            try:
-                await asyncio.wait_for(asyncio.shield(proc.wait()), wait_s)
+            if await wait_exit(proc, wait_s) is not None:
                 break
-            except TimeoutError:
-                self.log.warning("service_stop_slow", instance=child.spec.name,
-                                 signal=sig.name)
-        await proc.wait()
+            self.log.warning("service_stop_slow", instance=child.spec.name, signal=sig.name)
+        await wait_exit(proc)
         # Anything it started and left in its group goes too.
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
+        kill_group(proc.pid)
 
     async def stop_all(self) -> None:
         """Stop every service, last started first; each one fully before the next."""
@@ -325,10 +445,10 @@ async def launch(launch_file: LaunchFile, *, listen: list[str] | None = None,
             sup.log.info("launch_stopping", signal=name)
             sup.finished.set()
 
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in STOP_SIGNALS:
         loop.add_signal_handler(sig, on_signal, signal.Signals(sig).name)
     try:
         return await sup.run()
     finally:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             loop.remove_signal_handler(sig)

@@ -1,11 +1,14 @@
 """Authentication and access control for the routers `auv run` and `auv launch` open.
 
-Every client proves who it is with a Zenoh user and password; the router's access control
-gives the vehicle's services the run of `auv/**`, and a monitor only what it needs to watch:
-to subscribe, watch liveliness and ask publishers for their cached samples, never to publish,
-query a service, reply or declare a queryable. The credentials live in a file of mode 0600
-under ~/.auv (or $AUV_HOME), named after the router's endpoint, where a monitor on the same
-machine finds them; a second file beside it holds only the monitor's identity, for an
+Every client proves who it is with a Zenoh user and password. As SROS2 gives each ROS 2 node
+its own permissions, each service of the launch file joins as its own user, and the router's
+access control, made from what the service's class declares, lets it publish only the topics
+it writes (and its own health, log and compute records), serve only its own queries, and
+query only what it reads. The operator's tools join as `operator`, with the run of `auv/**`;
+a monitor only subscribes, watches liveliness and asks publishers for their cached samples.
+The credentials live in files of mode 0600 under ~/.auv (or $AUV_HOME), named after the
+router's endpoint: the full one (where a monitor on the same machine finds them), one per
+service with its identity alone (handed to it by the launcher), and a monitor-only one for an
 operator elsewhere. Listening beyond loopback needs TLS.
 """
 
@@ -13,8 +16,11 @@ from __future__ import annotations
 
 import fcntl
 import ipaddress
+import json
 import os
 import secrets
+import signal
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +28,7 @@ from runtime.files import write_atomically
 from schemas.files import FileError, load_json
 from schemas.security import Credentials, Identity, TlsFiles
 
-SERVICE_USER = "vehicle"
+SERVICE_USER = "operator"
 MONITOR_USER = "monitor"
 # Advanced publishers (retained topics) keep their cache under verbatim `@adv` chunks,
 # which `**` does not match.
@@ -72,10 +78,27 @@ def monitor_file(credentials: Path) -> Path:
     return credentials.with_name(credentials.stem + ".monitor.json")
 
 
-def secret_files(credentials: Path) -> tuple[Path, Path, Path]:
+def service_file(credentials: Path, name: str) -> Path:
+    """The file beside a full credentials file that holds one service's identity alone."""
+    return credentials.with_name(f"{credentials.stem}.svc-{name}.json")
+
+
+def secret_files(credentials: Path) -> list[Path]:
     """Every file holding a password of one router: the full credentials, the monitor's
-    copy, and the router's user dictionary."""
-    return credentials, monitor_file(credentials), credentials.with_suffix(".users")
+    copy, the router's user dictionary, and each service's own file."""
+    return [credentials, monitor_file(credentials), credentials.with_suffix(".users"),
+            *sorted(credentials.parent.glob(f"{credentials.stem}.svc-*.json"))]
+
+
+@dataclass(frozen=True)
+class Access:
+    """What one service may send, as key expressions: what it publishes (`put`), the queries
+    it serves, the queries it asks, and its liveliness tokens."""
+
+    publishes: tuple[str, ...] = ()
+    serves: tuple[str, ...] = ()
+    asks: tuple[str, ...] = ()
+    tokens: tuple[str, ...] = ()
 
 
 def identity(creds: Credentials, role: str, path: str | Path) -> Identity:
@@ -107,10 +130,33 @@ def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
                                 f"tls/{ep.partition('/')[2]} with --tls-cert and --tls-key")
 
 
+def _members(pgid: int) -> list[int]:
+    """The live processes of process group `pgid` that run this project's Python (a service
+    or one of its workers): never a stranger that reused the number."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            stat = (proc / "stat").read_text()
+            cmd = (proc / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()
+        if int(fields[2]) == pgid and any(b"runtime" in a or b"multiprocessing" in a
+                                          for a in cmd):
+            found.append(int(proc.name))
+    return found
+
+
 class Claim:
     """This process's hold on the credentials of an endpoint, for as long as its router
     lives: an exclusive lock beside the files, which the system drops if the process dies, so
-    a second launcher never overwrites (or deletes) the files of a router that is running."""
+    a second launcher never overwrites (or deletes) the files of a router that is running.
+
+    Beside the lock, the process groups of the services it runs: a launcher killed outright
+    cannot stop them, so the next claim of the endpoint ends whatever of them is left, and
+    removes the dead router's passwords (`leftovers` says what it found)."""
 
     def __init__(self, endpoint: str) -> None:
         self.path = credentials_file(endpoint)
@@ -125,6 +171,37 @@ class Claim:
             self._fd = None
             raise SecurityError(f"{endpoint}: a router already listens there (its "
                                 f"credentials: {self.path})") from None
+        self._groups_file = self.path.with_suffix(".groups")
+        self._groups: set[int] = set()
+        self.leftovers = self._clean_up()
+
+    def _clean_up(self) -> dict[str, list]:
+        """End what a dead launcher of this endpoint left: processes, and secret files."""
+        killed: list[int] = []
+        try:
+            old = json.loads(self._groups_file.read_text())
+        except (OSError, ValueError):
+            old = []
+        for pgid in old if isinstance(old, list) else []:
+            for pid in _members(int(pgid)):
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+                except ProcessLookupError:
+                    pass
+        files = [str(f) for f in secret_files(self.path) if f.exists()]
+        self.forget()
+        self._groups_file.unlink(missing_ok=True)
+        return {"processes": killed, "files": files}
+
+    def note_group(self, pgid: int) -> None:
+        """A service's process group, to be ended by the next claim if this process dies."""
+        self._groups.add(pgid)
+        write_atomically(self._groups_file, json.dumps(sorted(self._groups)) + "\n")
+
+    def forget_group(self, pgid: int) -> None:
+        self._groups.discard(pgid)
+        write_atomically(self._groups_file, json.dumps(sorted(self._groups)) + "\n")
 
     def forget(self) -> None:
         """Remove the credentials, keeping the claim."""
@@ -136,30 +213,38 @@ class Claim:
         if self._fd is None:
             return
         self.forget()
+        self._groups_file.unlink(missing_ok=True)
         os.close(self._fd)
         self._fd = None
 
 
+def _new(user: str) -> Identity:
+    return Identity(user=user, password=secrets.token_urlsafe(24))
+
+
 def create(claim: Claim, vehicle: str, endpoints: list[str],
-           tls_root_ca: str | None = None) -> Path:
-    """New random credentials for a router on `endpoints`, in the files `claim` holds."""
+           tls_root_ca: str | None = None, services: list[str] = ()) -> Path:
+    """New random credentials for a router on `endpoints`, in the files `claim` holds: the
+    operator's, the monitor's, and one identity of its own for each of `services`."""
     creds = Credentials(
-        vehicle=vehicle, endpoints=endpoints,
-        service=Identity(user=SERVICE_USER, password=secrets.token_urlsafe(24)),
-        monitor=Identity(user=MONITOR_USER, password=secrets.token_urlsafe(24)),
-        tls_root_ca=tls_root_ca)
+        vehicle=vehicle, endpoints=endpoints, service=_new(SERVICE_USER),
+        services={name: _new(f"svc-{name}") for name in services},
+        monitor=_new(MONITOR_USER), tls_root_ca=tls_root_ca)
     assert creds.service is not None
-    texts = (
-        creds.model_dump_json(indent=1) + "\n",
-        creds.model_copy(update={"service": None}).model_dump_json(
-            indent=1, exclude_none=True) + "\n",
-        f"{creds.service.user}:{creds.service.password}\n"
-        f"{creds.monitor.user}:{creds.monitor.password}\n",
-    )
+    users = [creds.service, creds.monitor, *creds.services.values()]
+    files = [
+        (claim.path, creds.model_dump_json(indent=1)),
+        (monitor_file(claim.path), creds.model_copy(update={"service": None, "services": {}})
+         .model_dump_json(indent=1, exclude_none=True)),
+        (claim.path.with_suffix(".users"), "\n".join(f"{u.user}:{u.password}" for u in users)),
+        *((service_file(claim.path, name), creds.model_copy(
+            update={"service": own, "services": {}}).model_dump_json(indent=1))
+          for name, own in creds.services.items()),
+    ]
     old = os.umask(0o077)
     try:
-        for file, text in zip(secret_files(claim.path), texts, strict=True):
-            write_atomically(file, text)
+        for file, text in files:
+            write_atomically(file, text + "\n")
             os.chmod(file, 0o600)
     except OSError:
         claim.forget()  # no half-written secrets left behind
@@ -173,34 +258,63 @@ def load(path: str | Path) -> Credentials:
     return load_json(Credentials, path)
 
 
-def router_config(credentials_path: Path, tls: TlsFiles | None = None) -> dict[str, Any]:
-    """The Zenoh config a router adds: who may join, and what each may do."""
+def _history(key: str) -> str:
+    """Where an advanced publisher of `key` keeps its cache and announces itself."""
+    return f"{key}/@adv/**"
+
+
+def router_config(credentials_path: Path, tls: TlsFiles | None = None,
+                  access: dict[str, Access] | None = None) -> dict[str, Any]:
+    """The Zenoh config a router adds: who may join, and what each may do. `access`: what
+    each service of the credentials may send (a service without an entry sends nothing)."""
     creds = load(credentials_path)
     if creds.service is None:
         raise SecurityError(f"{credentials_path}: a monitor's credentials cannot open a router")
+    rules: list[dict[str, Any]] = [
+        {"id": "all", "messages": ALL, "flows": ["ingress", "egress"],
+         "permission": "allow", "key_exprs": KEYS},
+        {"id": "watch-in", "messages": WATCH_IN, "flows": ["ingress"],
+         "permission": "allow", "key_exprs": KEYS},
+        {"id": "watch-history", "messages": WATCH_HISTORY, "flows": ["ingress"],
+         "permission": "allow", "key_exprs": HISTORY},
+        {"id": "watch-out", "messages": WATCH_OUT, "flows": ["egress"],
+         "permission": "allow", "key_exprs": KEYS},
+    ]
+    subjects = [{"id": "operator", "usernames": [creds.service.user]},
+                {"id": "monitor", "usernames": [creds.monitor.user]}]
+    policies = [{"rules": ["all"], "subjects": ["operator"]},
+                {"rules": ["watch-in", "watch-history", "watch-out"], "subjects": ["monitor"]}]
+    for name, own in creds.services.items():
+        a = (access or {}).get(name, Access())
+        # What it may send; it may hear anything on the vehicle's keys (egress), as it
+        # subscribes, queries caches and watches liveliness anywhere (watch-in/-history).
+        mine = [
+            (f"{name}-put", ["put"], a.publishes),
+            (f"{name}-serve", ["declare_queryable"],
+             (*a.serves, *(_history(k) for k in a.publishes))),
+            # A publisher's cache answers a late subscriber with its samples, keys and all.
+            (f"{name}-reply", ["reply"],
+             (*a.serves, *a.publishes, *(_history(k) for k in a.publishes))),
+            (f"{name}-ask", ["query"], a.asks),
+            (f"{name}-token", ["liveliness_token"], (*a.tokens, *HISTORY)),
+        ]
+        ids = []
+        for rule_id, messages, keys in mine:
+            if keys:
+                rules.append({"id": rule_id, "messages": messages, "flows": ["ingress"],
+                              "permission": "allow", "key_exprs": sorted(set(keys))})
+                ids.append(rule_id)
+        rules.append({"id": f"{name}-hear", "messages": ALL, "flows": ["egress"],
+                      "permission": "allow", "key_exprs": KEYS})
+        subjects.append({"id": name, "usernames": [own.user]})
+        policies.append({"rules": ["watch-in", "watch-history", f"{name}-hear", *ids],
+                         "subjects": [name]})
     conf: dict[str, Any] = {
         "transport": {"auth": {"usrpwd": {
             "user": "router", "password": secrets.token_urlsafe(24),
-            "dictionary_file": str(secret_files(credentials_path)[2])}}},
-        "access_control": {
-            "enabled": True,
-            "default_permission": "deny",
-            "rules": [
-                {"id": "all", "messages": ALL, "flows": ["ingress", "egress"],
-                 "permission": "allow", "key_exprs": KEYS},
-                {"id": "watch-in", "messages": WATCH_IN, "flows": ["ingress"],
-                 "permission": "allow", "key_exprs": KEYS},
-                {"id": "watch-history", "messages": WATCH_HISTORY, "flows": ["ingress"],
-                 "permission": "allow", "key_exprs": HISTORY},
-                {"id": "watch-out", "messages": WATCH_OUT, "flows": ["egress"],
-                 "permission": "allow", "key_exprs": KEYS},
-            ],
-            "subjects": [{"id": "vehicle", "usernames": [creds.service.user]},
-                         {"id": "monitor", "usernames": [creds.monitor.user]}],
-            "policies": [{"rules": ["all"], "subjects": ["vehicle"]},
-                         {"rules": ["watch-in", "watch-history", "watch-out"],
-                          "subjects": ["monitor"]}],
-        },
+            "dictionary_file": str(credentials_path.with_suffix(".users"))}}},
+        "access_control": {"enabled": True, "default_permission": "deny", "rules": rules,
+                           "subjects": subjects, "policies": policies},
     }
     if tls is not None:
         conf["transport"]["link"] = {"tls": {"listen_certificate": tls.cert,

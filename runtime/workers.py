@@ -3,8 +3,9 @@ loop, health and clock go on meanwhile.
 
 Spawned, not forked: the service runs Zenoh's threads, which a fork would copy mid-flight.
 Each worker ignores Ctrl-C (the service shuts the pool down in order), may run at a lower
-priority, is killed by the kernel if the service dies (so no worker outlives it), and is
-warmed up as soon as the pool opens, so the first real job does not pay for imports.
+priority, is killed by the kernel if the service dies (so no worker outlives it), keeps none
+of the service's output pipes, and is warmed up as soon as the pool opens, so the first real
+job does not pay for imports.
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ _PR_SET_PDEATHSIG = 1
 
 def _worker_init(service_pid: int, tie: bool, nice: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A worker says what it has to say through its results: it must not hold the service's
+    # output pipes, or whoever reads them would wait for it too.
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(quiet, 1)
+    os.dup2(quiet, 2)
+    os.close(quiet)
     if tie and sys.platform.startswith("linux"):
         # The service's death (even SIGKILL) kills the worker: a pool must not outlive it.
         libc = ctypes.CDLL(None, use_errno=True)

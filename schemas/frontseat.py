@@ -50,6 +50,9 @@ class FrontseatStatus(Message):
     computing: bool = Field(
         default=False, description="a simulated frontseat: the backseat computes, so mission "
         "time runs at the compute speed")
+    control_requested: bool = Field(
+        default=False, description="in LOITER: the backseat asked for control, which its next "
+        "valid setpoint takes")
 
 
 EventKind = Literal[
@@ -58,6 +61,7 @@ EventKind = Literal[
     "handover",
     "deadline_missed",
     "setpoint_timeout",
+    "control_requested",
     "control_granted",
     "control_refused",
     "mission_timeout",

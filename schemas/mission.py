@@ -34,6 +34,9 @@ class MissionStatus(Message):
     planning: str | None = Field(default=None,
                                  description="label of the subarea whose paths are being planned")
     detail: str = Field(default="", max_length=500)
+    unfinished: list[str] = Field(
+        default_factory=list, description="what the mission could not do besides its skipped "
+        "subareas, and why (a detection that never came): it is not complete")
 
 
 class MissionSpec(Model):
@@ -72,11 +75,14 @@ class SubareaState(Model):
 class MissionCheckpoint(Model):
     """The mission handler's progress on disk, so that a restarted handler carries on."""
 
+    mission_id: str | None = Field(None, description="the run it belongs to")
     handover_t_s: float | None = None
     detection: DetectionReport | None = None
     subareas: list[SubareaState] = Field(default_factory=list)
     mission_done: bool = False
     restarts: int = Field(default=0, ge=0, description="times the handler resumed from it")
+    unfinished: list[str] = Field(default_factory=list,
+                                  description="what it could not do, and why")
 
 
 class MissionSetup(Model):
@@ -85,6 +91,8 @@ class MissionSetup(Model):
     service and no parameter."""
 
     name: str = Field(description="the scenario's name: the run's files are named after it")
+    mission_id: str = Field(description="this run's own id: a checkpoint of another is not "
+                            "resumed")
     scenario_file: str = Field(description="absolute path of the scenario YAML")
     spec: MissionSpec
     speed: float = Field(gt=0, description="the most the mission clock may run, x real time")
@@ -93,6 +101,6 @@ class MissionSetup(Model):
                             description="the other services and `auv run` itself: the vehicle "
                             "dives once they are all up")
 
-    def file(self, what: str) -> str:
+    def file(self, what: str, ext: str = "json") -> str:
         """The run's file for `what` (timeline, trajectory, checkpoint): `<name>.<what>.json`."""
-        return f"{self.run_dir.rstrip('/')}/{self.name}.{what}.json"
+        return f"{self.run_dir.rstrip('/')}/{self.name}.{what}.{ext}"

@@ -84,10 +84,22 @@ class Following(Model):
     samples: int
 
 
+class ServiceRestart(Model):
+    """A service that died during the mission and was started again by the launcher."""
+
+    service: str
+    t: float | None = Field(description="mission time it was seen dead, s")
+    reason: str = Field(description="how it died: its exit status or signal")
+
+
 class MissionReport(Model):
     scenario: str
-    result: Literal["completed", "loiter_timeout", "aborted"]
+    result: Literal["completed", "partial", "loiter_timeout", "aborted", "failed"] = Field(
+        description="completed: every subarea flown; partial: some skipped (see reason); "
+        "failed: the vehicle's own process died")
     reason: str
+    mission_id: str | None = Field(None, description="this run's id: its files are in run_dir")
+    run_dir: str | None = Field(None, description="where this run's logs and records are")
     handover: Handover
     targets: list[ReportTarget]
     gaps: list[ReportGap]
@@ -96,7 +108,9 @@ class MissionReport(Model):
         description="[[t, north, east, depth, altitude, heading_deg], ...], at least 1 Hz"
     )
     coverage: Coverage
-    limits: FlownLimits
+    limits: FlownLimits | None = Field(
+        description="from the frontseat's own record; None when it left none")
     timings: Timings
+    restarts: list[ServiceRestart] = Field(default_factory=list)
     timeline: list[TimelineEntry]
     following: Following | None = None

@@ -1,9 +1,11 @@
 """The credentials file a launcher writes for its router: who may join, and as what.
 
-The vehicle's services join as `vehicle` (everything on the vehicle's keys); a remote monitor
-joins as `monitor`, which Zenoh's access control lets subscribe and query but never publish,
-reply or declare a queryable. Both files are written with mode 0600: the full one, and beside
-it a monitor-only one (no `service` identity) to hand to an operator on another host.
+Each of the vehicle's services joins as its own user, which the router lets publish only the
+topics it writes and serve only its own queries; the operator's tools join as `operator`
+(everything on the vehicle's keys); a remote monitor joins as `monitor`, which Zenoh's access
+control lets subscribe and query caches but never publish, reply or declare a queryable. All
+files have mode 0600: the full one, one per service holding only its identity, and a
+monitor-only one (no `service` identity) to hand to an operator on another host.
 """
 
 from __future__ import annotations
@@ -22,7 +24,12 @@ class Credentials(Model):
     vehicle: str
     endpoints: list[str] = Field(min_length=1, description="where the router listens")
     service: Identity | None = Field(
-        None, description="the vehicle's own services: full access; absent in a monitor's file")
+        None, description="the identity a service or tool joins with: in the launcher's file "
+        "the operator's (full access); in a service's own file, that service's alone; absent "
+        "in a monitor's file")
+    services: dict[str, Identity] = Field(
+        default_factory=dict, description="each service's own identity, by instance name: the "
+        "router lets it publish only what it writes (the launcher's file only)")
     monitor: Identity = Field(description="observers: subscribe and query only")
     tls_root_ca: str | None = Field(None, description="CA certificate clients check TLS with")
 

@@ -43,9 +43,11 @@ FRONTSEAT_COMMAND = Topic(
     "frontseat_command", "auv/{vehicle}/frontseat/command", "request control, mission done",
     FrontseatCommand, Policy.LOSSLESS, capacity=64,
 )
+# The newest pings are kept by the publisher (some 3 MB), so that a detector restarted
+# mid-mission gets those sent while it was down (its spool has the rest).
 MULTIBEAM = Topic(
     "multibeam", "auv/{vehicle}/multibeam/ping", "soundings of each ping",
-    MultibeamPing, Policy.LOSSLESS, capacity=4096,
+    MultibeamPing, Policy.LOSSLESS, capacity=4096, retained=1024,
 )
 DETECTION = Topic(
     "detection", "auv/{vehicle}/detector/report",

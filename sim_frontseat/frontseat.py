@@ -67,6 +67,7 @@ class Frontseat:
     loiter_depth_m: float = 0.0
     hold_heading_rad: float = 0.0  # HANDOVER: straight on, along the last lane
     _safe: tuple[tuple[float, float], float] | None = None  # where, and the safe depth there
+    control_requested: str = ""  # in LOITER: why the backseat asked for control ("": it has not)
     _events: list[FrontseatEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -87,6 +88,10 @@ class Frontseat:
             self.first_setpoint_s = t
             self._enter(Mode.BACKSEAT, t, "first valid setpoint from the backseat",
                         "control_granted")
+        elif self.mode is Mode.LOITER and self.control_requested \
+                and t < self.scenario.frontseat.mission_timeout:
+            self._enter(Mode.BACKSEAT, t, f"first valid setpoint after the request "
+                        f"({self.control_requested})", "control_granted")
         elif self.mode is not Mode.BACKSEAT:
             self.counts.ignored += 1
             return "ignored"
@@ -101,12 +106,16 @@ class Frontseat:
         return "accepted"
 
     def on_request_control(self, t: float, reason: str = "") -> bool:
+        """A request arms the grant; only a valid setpoint after it takes control. A backseat
+        that asks while its setpoints cannot follow (a stopped follower) so never gets
+        control only to lose it a timeout later."""
         in_time = t < self.scenario.frontseat.mission_timeout
-        if self.mode in (Mode.LOITER, Mode.HANDOVER) and in_time:
-            self._enter(Mode.BACKSEAT, t, f"control requested: {reason}".rstrip(": "),
-                        "control_granted")
-            self.last_setpoint_s = t  # the setpoint timeout runs from the grant
-            self.setpoint = None
+        if self.mode is Mode.HANDOVER and in_time:
+            return True  # its first valid setpoint takes control anyway
+        if self.mode is Mode.LOITER and in_time:
+            if not self.control_requested:
+                self.control_requested = reason or "control requested"
+                self._event("control_requested", t, self.control_requested)
             return True
         self._event("control_refused", t, f"cannot grant control in {self.mode.value}")
         return False
@@ -229,6 +238,7 @@ class Frontseat:
             return
         self.mode = mode
         self.mode_since_s = t
+        self.control_requested = ""
         if mode is Mode.LOITER:
             self.loiter_center = None
         self.timeline.append(TimelineEntry(t=round(t, 3), mode=mode, reason=reason))
@@ -249,5 +259,5 @@ class Frontseat:
             handover_deadline_s=self.handover_deadline_s if self.mode is Mode.HANDOVER else None,
             mission_timeout_s=self.scenario.frontseat.mission_timeout,
             setpoints_accepted=c.accepted, setpoints_rejected=c.rejected,
-            setpoints_clamped=c.clamped,
+            setpoints_clamped=c.clamped, control_requested=bool(self.control_requested),
         )

@@ -44,6 +44,7 @@ from schemas.topics import (
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
 from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.record import FlightRecord
 from sim_frontseat.simulation import Simulation
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
@@ -55,6 +56,7 @@ FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the sess
 # wall time. So the frontseat counts the handover itself as computing for this long (wall s),
 # by when the backseat's own states have long arrived and take over.
 HANDOVER_COMPUTE_S = 0.5
+RECORD_EVERY_WALL_S = 2.0  # the flight record on disk is at most this old if the process dies
 
 
 class FrontseatParams(Model):
@@ -76,6 +78,8 @@ class FrontseatParams(Model):
     trajectory: str | None = Field(
         None, description="where to write the vehicle's own log: [[t, north, east, depth, "
         "altitude, heading_deg], ...] at 1 Hz mission time, from dive to surfacing")
+    flown: str | None = Field(
+        None, description="where to write the extremes flown (design 4.3's limits), JSON")
     wait_for: list[str] = Field(
         default_factory=list, description="services to wait for on the surface before diving")
     wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
@@ -103,6 +107,7 @@ class SimFrontseat(Service):
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
         return {"scenario_file": setup.scenario_file, "speed": setup.speed,
                 "timeline": setup.file("timeline"), "trajectory": setup.file("trajectory"),
+                "flown": setup.file("flown"),
                 "wait_for": setup.crew}
 
     async def run(self) -> None:
@@ -116,7 +121,7 @@ class SimFrontseat(Service):
             self.clock.set_compute_speed(self._slow_speed)
         self._computing = False
         self.ctx.use_clock(self.clock, now=lambda: self.sim.t)  # stamped in physics time
-        self.rows: list[list[float | None]] = []
+        self.record = FlightRecord()
         self.inputs = BackseatInputs(self.log)
         self.lockstep = Lockstep(window_s=p.lockstep_window_s, grace_s=p.lockstep_grace_s)
         self.answered = asyncio.Event()
@@ -136,14 +141,16 @@ class SimFrontseat(Service):
                 commands.feed(self.inputs.on_command),
                 compute.feed(lambda st: self.computing.on_state(st, time.monotonic())))
         finally:
-            if self.params.trajectory:
-                write_atomically(self.params.trajectory, json.dumps(self.rows) + "\n")
+            self._write_record()
             if self.params.timeline:
                 timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
                 write_atomically(self.params.timeline, json.dumps(timeline, indent=1) + "\n")
                 self.log.info("timeline_written", path=self.params.timeline,
                               entries=len(timeline))
         await asyncio.sleep(FLUSH_WALL_S)
+
+    def _write_record(self) -> None:
+        self.record.write(self.params.trajectory, self.params.flown)
 
     async def _wait_for_crew(self) -> None:
         """On the surface at t = 0, the clock paused, until the named services are up: each
@@ -229,6 +236,7 @@ class SimFrontseat(Service):
         status = self.ctx.publisher(FRONTSEAT_STATUS)
         ticks = self.ctx.publisher(CLOCK)
         next_status = 0.0
+        next_record = time.monotonic() + RECORD_EVERY_WALL_S
         p_compute = bool(self.params.compute_factor)
         ticks.put(clock.tick(sim.t, pace=min(clock.speed, UNMEASURED_PACE_MAX)))
         pacer = TickPacer(time.monotonic(), sim.t)
@@ -248,12 +256,11 @@ class SimFrontseat(Service):
             self.inputs.apply(sim)
             step = sim.step()
             nav.put(step.nav)
-            if sim.steps % LOG_EVERY_STEPS == 0 or sim.mode is Mode.ENDED:
-                n = step.nav
-                self.rows.append([round(n.t_s, 2), round(n.north_m, 2), round(n.east_m, 2),
-                                  round(n.depth_m, 2), None if n.altitude_m is None
-                                  else round(n.altitude_m, 2),
-                                  round(math.degrees(n.heading_rad) % 360.0, 1)])
+            self.record.add(step.nav, row=sim.steps % LOG_EVERY_STEPS == 0
+                            or sim.mode is Mode.ENDED)
+            if time.monotonic() >= next_record:
+                self._write_record()
+                next_record = time.monotonic() + RECORD_EVERY_WALL_S
             if step.ping is not None:
                 pings.put(step.ping)
             for ev in step.events:

@@ -17,9 +17,9 @@ PRESENCE = "run"
 
 
 def mission_setup(launch: LaunchFile, scenario: Scenario, scenario_file: Path, speed: float,
-                  run_dir: Path) -> MissionSetup:
+                  run_dir: Path, mission_id: str) -> MissionSetup:
     return MissionSetup(
-        name=scenario.name, scenario_file=str(scenario_file.resolve()),
+        name=scenario.name, mission_id=mission_id, scenario_file=str(scenario_file.resolve()),
         spec=MissionSpec.from_scenario(scenario), speed=speed, run_dir=str(run_dir),
         crew=[*(s.name for s in launch.services), PRESENCE])
 

@@ -1,8 +1,8 @@
 """What `auv run` hears of a mission, and the report (design 4.3) made from it.
 
-A bus client beside the services: it keeps the trajectory (1 Hz, from dive to surfacing), the
-frontseat's events, the detection, every path sent to the follower, and the coverage of the
-survey area by every sounding; at the end it writes the mission report.
+A bus client beside the services: it keeps the frontseat's events, the detection, every path
+sent to the follower, and the coverage of the survey area by every sounding; at the end it
+makes the mission report, with the track and the limits flown from the frontseat's own record.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from runtime.mission.configure import PRESENCE
 from runtime.mission.coverage import CoverageGrid
 from schemas.detection import DetectionReport
 from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
-from schemas.mission import MissionStatus
+from schemas.mission import MissionStatus, Phase
 from schemas.nav import NavState
 from schemas.planning import FollowPath
 from schemas.report import (
@@ -29,6 +29,7 @@ from schemas.report import (
     PlanEntry,
     ReportGap,
     ReportTarget,
+    ServiceRestart,
     Timings,
 )
 from schemas.scenario import Scenario
@@ -42,35 +43,15 @@ from schemas.topics import (
     MULTIBEAM,
     NAV,
     PATH_PROGRESS,
-    Policy,
 )
 
-TRAJECTORY_PERIOD_S = 1.0  # mission time between trajectory rows
 FOLLOWING_SETTLE_M = 30.0  # cross-track counts from this far along each path
-
-
-@dataclass
-class Flown:
-    """Extremes of the navigation, over every sample heard."""
-
-    max_vertical_speed: float = 0.0
-    min_altitude: float | None = None
-    max_depth: float = 0.0
-
-    def add(self, nav: NavState) -> None:
-        self.max_vertical_speed = max(self.max_vertical_speed, abs(nav.depth_rate_mps))
-        if nav.altitude_m is not None:
-            self.min_altitude = (nav.altitude_m if self.min_altitude is None
-                                 else min(self.min_altitude, nav.altitude_m))
-        self.max_depth = max(self.max_depth, nav.depth_m)
 
 
 @dataclass
 class MissionListener:
     bus: Bus
     scenario: Scenario
-    trajectory: list[tuple[float, float, float, float, float | None, float]] = field(
-        default_factory=list)
     events: list[FrontseatEvent] = field(default_factory=list)
     paths: list[FollowPath] = field(default_factory=list)
     detection: DetectionReport | None = None  # the latest report
@@ -80,7 +61,6 @@ class MissionListener:
     status: FrontseatStatus | None = None
     mission: MissionStatus | None = None
     nav: NavState | None = None
-    flown: Flown = field(default_factory=Flown)
     pings: int = 0
     cross_track: list[float] = field(default_factory=list)
 
@@ -90,13 +70,11 @@ class MissionListener:
         self.coverage = CoverageGrid(area, ins.gap_cell, ins.min_soundings)
         self.survey_coverage = CoverageGrid(area, ins.gap_cell, ins.min_soundings)
         self.survey_end_s: float | None = None
-        self._last_row_t = -math.inf
 
     async def run(self) -> None:
         """Listen until cancelled."""
         subs = {
-            # Every navigation sample, not the newest: the trajectory is at 1 Hz without gaps.
-            "nav": self.bus.subscribe(NAV, policy=Policy.LOSSLESS, capacity=4096),
+            "nav": self.bus.subscribe(NAV),
             "pings": self.bus.subscribe(MULTIBEAM),
             "events": self.bus.subscribe(FRONTSEAT_EVENT),
             "status": self.bus.subscribe(FRONTSEAT_STATUS),
@@ -118,17 +96,7 @@ class MissionListener:
             tg.create_task(subs["progress"].feed(self._on_progress))
 
     def _on_nav(self, nav: NavState) -> None:
-        self.nav = nav
-        self.flown.add(nav)
-        if nav.t_s >= self._last_row_t + TRAJECTORY_PERIOD_S - 1e-6:
-            self._last_row_t = nav.t_s
-            self._row(nav)
-
-    def _row(self, nav: NavState) -> None:
-        self.trajectory.append((round(nav.t_s, 2), round(nav.north_m, 2), round(nav.east_m, 2),
-                                round(nav.depth_m, 2),
-                                None if nav.altitude_m is None else round(nav.altitude_m, 2),
-                                round(math.degrees(nav.heading_rad) % 360.0, 1)))
+        self.nav = nav  # for the progress line only: the track is the frontseat's record
 
     def _on_progress(self, pr) -> None:
         # Settled following only: the first stretch of a path is the vehicle joining it.
@@ -179,8 +147,18 @@ class MissionListener:
             e.mode is Mode.ENDED for e in self.events)
         summary = self.mission.detail if self.mission else ""
         if done is not None and ended:
-            return "completed", (f"the backseat finished its mission at t = {done.t_s:.0f} s "
-                                 f"({done.reason}) and the vehicle surfaced")
+            said = (f"the backseat ended its mission at t = {done.t_s:.0f} s ({done.reason}) "
+                    f"and the vehicle surfaced")
+            ms = self.mission
+            if ms is None or ms.phase is not Phase.DONE:
+                return "partial", f"{said}; its last status was not heard"
+            left = ms.subareas_total - ms.subareas_done
+            if left:
+                return "partial", (f"{said}: {left} of {ms.subareas_total} subareas not flown "
+                                   f"({ms.subareas_skipped} skipped)")
+            if ms.unfinished:
+                return "partial", f"{said}: {'; '.join(ms.unfinished)}"
+            return "completed", said
         if timeout is not None and timeout.previous_mode is Mode.LOITER:
             lost = [e for e in self.events if e.kind in ("deadline_missed", "setpoint_timeout")]
             why = lost[-1].reason if lost else "the backseat was not in control"
@@ -195,9 +173,10 @@ class MissionListener:
 
     def report(self, *, wall_s: float, speed: float,
                timeline: list[TimelineEntry] | None = None,
-               trajectory: list | None = None) -> MissionReport:
-        if self.nav is not None and (not self.trajectory or self.trajectory[-1][0] < self.nav.t_s):
-            self._row(self.nav)
+               trajectory: list | None = None, limits: FlownLimits | None = None,
+               restarts: list[ServiceRestart] | None = None) -> MissionReport:
+        """The report; the track and the limits flown are the frontseat's own record
+        (`trajectory`, `limits`), never what was heard on the bus."""
         result, reason = self.outcome()
         fs = self.scenario.frontseat
         survey_done = self._first("survey_done")
@@ -230,13 +209,10 @@ class MissionListener:
         return MissionReport(
             scenario=self.scenario.name, result=result, reason=reason, handover=handover,
             targets=targets, gaps=gaps, plan=plan,
-            trajectory=trajectory if trajectory else self.trajectory,
+            trajectory=trajectory or [],
             coverage=Coverage(survey_pct=round(self.survey_coverage.percent(), 3),
                               final_pct=round(final, 3)),
-            limits=FlownLimits(max_vertical_speed=round(self.flown.max_vertical_speed, 4),
-                               min_altitude=None if self.flown.min_altitude is None
-                               else round(self.flown.min_altitude, 3),
-                               max_depth=round(self.flown.max_depth, 3)),
+            limits=limits, restarts=restarts or [],
             timings=Timings(detect_s=first.detect_s if first else None,
                             first_plan_s=planning[0] if planning else None,
                             total_plan_s=round(sum(planning), 4) if planning else None,

@@ -105,7 +105,8 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
     prof.set_xlabel("mission time (s)")
     prof.set_ylabel("depth (m)")
     lim = report.limits
-    prof.set_title(f"flown: max |vertical speed| {lim.max_vertical_speed:.2f} m/s, "
+    prof.set_title("flown: no record from the frontseat" if lim is None else
+                   f"flown: max |vertical speed| {lim.max_vertical_speed:.2f} m/s, "
                    f"min altitude {lim.min_altitude if lim.min_altitude is not None else 0:.1f} m")
     prof.legend(loc="lower left", fontsize=8)
     prof.grid(alpha=0.3)

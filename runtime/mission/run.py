@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import os
 import signal
 import sys
 import time
@@ -24,15 +25,23 @@ from runtime import plugins, security
 from runtime.bus import Bus, BusConfig, BusError
 from runtime.clock import speed_text
 from runtime.files import write_atomically
-from runtime.launch import Supervisor, attach_hint, local_connect
-from runtime.mission.configure import configure_services, mission_setup, with_recorder
+from runtime.launch import (
+    STOP_SIGNALS,
+    Restart,
+    Supervisor,
+    attach_hint,
+    exit_text,
+    local_connect,
+)
+from runtime.mission.configure import PRESENCE, configure_services, mission_setup, with_recorder
 from runtime.mission.listener import MissionListener
 from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile
-from schemas.report import MissionReport
+from schemas.report import FlownLimits, MissionReport, ServiceRestart
 from schemas.scenario import Scenario
 from schemas.security import TlsFiles
+from schemas.system import PRESENCE as PRESENCE_KEY
 from schemas.timeline import Timeline
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -101,6 +110,7 @@ def summary(report: MissionReport) -> str:
         f"  planned: {kinds.count('inspect')} inspection pass(es), {kinds.count('fill')} fill "
         f"lane(s), {kinds.count('transit')} transit(s)",
         f"  coverage: {c.survey_pct:.1f}% after the survey, {c.final_pct:.1f}% at the end",
+        "  flown: no record from the frontseat" if lim is None else
         f"  flown: max |vertical speed| {lim.max_vertical_speed:.3f} m/s, min altitude "
         f"{lim.min_altitude if lim.min_altitude is not None else float('nan'):.2f} m, "
         f"max depth {lim.max_depth:.1f} m",
@@ -114,7 +124,28 @@ def summary(report: MissionReport) -> str:
         f"  lockstep: {tm.lockstep_waits} step(s) held for the backseat, "
         f"{tm.lockstep_wait_s:.2f} s wall in all; {tm.lockstep_lapses} grace(s) missed",
     ]
+    if report.restarts:
+        lines.append(f"  restarts: {len(report.restarts)}: " + ", ".join(
+            f"{r.service} at t = {r.t:.0f} s ({r.reason})" if r.t is not None
+            else f"{r.service} before the dive ({r.reason})" for r in report.restarts))
+    if report.run_dir:
+        lines.append(f"  files: {report.run_dir}")
     return "\n".join(lines)
+
+
+def new_run_dir(out_dir: Path, scenario: str) -> tuple[str, Path]:
+    """This run's id and its own directory under `out_dir/runs`, so that two runs never share
+    a log, checkpoint, record or spool; `out_dir/latest` points at the newest."""
+    stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
+    mission_id = f"{scenario}-{stamp}-{os.getpid()}"
+    run_dir = out_dir / "runs" / mission_id
+    run_dir.mkdir(parents=True)
+    latest = out_dir / "latest"
+    tmp = out_dir / f".latest-{os.getpid()}"
+    tmp.unlink(missing_ok=True)
+    tmp.symlink_to(Path("runs") / mission_id)
+    os.replace(tmp, latest)
+    return mission_id, run_dir
 
 
 async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
@@ -127,8 +158,8 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     scenario_file = find(scenario_file)
     scenario = load_yaml(Scenario, scenario_file)
     launch = load_yaml(LaunchFile, find(launch_file))
-    run_dir = (report_file.parent if report_file else Path("out")).resolve()
-    run_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = (report_file.parent if report_file else Path("out")).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
     # Take the endpoint first: a second `auv run` on it must not touch the files of the one
     # that is flying.
     try:
@@ -136,9 +167,15 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
     except security.SecurityError as exc:
         out.write(f"auv run: {exc}\n")
         return EXIT_CONFIG
+    left = claim.leftovers
+    if any(left.values()):
+        out.write(f"auv run: a launcher on this endpoint was killed: ended "
+                  f"{len(left['processes'])} process(es) it left, removed "
+                  f"{len(left['files'])} password file(s)\n")
+    mission_id, run_dir = new_run_dir(out_dir, scenario.name)
     if record_file is not None:
         launch = with_recorder(launch, record_file)
-    setup = mission_setup(launch, scenario, scenario_file, speed, run_dir)
+    setup = mission_setup(launch, scenario, scenario_file, speed, run_dir, mission_id)
     try:
         launch = configure_services(launch, setup)
     except plugins.ServiceNotFound as exc:
@@ -147,10 +184,10 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
         return EXIT_CONFIG
     timeline_file = Path(setup.file("timeline"))
     trajectory_file = Path(setup.file("trajectory"))
-    # A new mission: never resume an old one's checkpoint, nor report its files.
-    for old in (Path(setup.file("checkpoint")), timeline_file, trajectory_file):
-        old.unlink(missing_ok=True)
+    flown_file = Path(setup.file("flown"))
     log_file = log_file or run_dir / f"{scenario.name}.log"
+    restarts: list[ServiceRestart] = []
+    heard: list[MissionListener] = []  # the listener, once the router is up
     progress = Progress(out)
 
     def echo_problems(name: str, record: dict[str, Any]) -> None:
@@ -161,8 +198,20 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
 
     started = time.monotonic()
     with log_file.open("w") as logs:
+        # This process hears the mission and announces itself: nothing more.
+        me = security.Access(tokens=(PRESENCE_KEY.format(vehicle=launch.vehicle,
+                                                         service=PRESENCE),))
         sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
-                         tls=tls, claim=claim)
+                         tls=tls, claim=claim, clients={PRESENCE: me})
+
+        def on_restart(r: Restart) -> None:
+            nav = heard[0].nav if heard else None
+            restarts.append(ServiceRestart(service=r.service, t=round(nav.t_s, 1) if nav
+                                           else None, reason=r.reason))
+            progress.done()
+            out.write(f"  [{r.service}] died ({r.reason}) and is started again\n")
+
+        sup.on_restart = on_restart
         attach = sup.connect[0]
         out.write(f"auv run: {scenario.name} at speed {speed_text(speed)}; router "
                   f"{', '.join(listen)}; logs {log_file}\n  {attach_hint(listen)}\n")
@@ -174,7 +223,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 stopped.append(name)
                 sup.finished.set()
 
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in STOP_SIGNALS:
             loop.add_signal_handler(sig, on_signal, signal.Signals(sig).name)
         bus: Bus | None = None
         try:
@@ -185,11 +234,10 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 if supervising.done():
                     ready.cancel()
                     return supervising.result() or 1
-                # This process is the vehicle's own: it joins as one of its services.
+                # This process joins as itself: it may listen, and say that it does.
                 assert sup.credentials is not None
                 creds = security.load(sup.credentials)
-                extra = security.client_config(
-                    security.identity(creds, "service", sup.credentials), creds.tls_root_ca)
+                extra = security.client_config(creds.services[PRESENCE], creds.tls_root_ca)
                 try:
                     bus = await Bus.open(BusConfig(connect=(attach,), extra=extra),
                                          launch.vehicle)
@@ -199,6 +247,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                     await supervising
                     return EXIT_NO_BUS
                 rec = MissionListener(bus, scenario)
+                heard.append(rec)
                 recording = tg.create_task(rec.run())
 
                 async def show() -> None:
@@ -211,7 +260,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 recording.cancel()
                 showing.cancel()
         finally:
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in STOP_SIGNALS:
                 loop.remove_signal_handler(sig)
             if bus is not None:
                 await bus.close()  # an open session would hold the process at exit
@@ -224,11 +273,21 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 if timeline_file.exists() else None)  # noqa: ASYNC240
     trajectory = (json.loads(trajectory_file.read_text())  # noqa: ASYNC240
                   if trajectory_file.exists() else None)  # noqa: ASYNC240
+    limits = (load_json(FlownLimits, flown_file)
+              if flown_file.exists() else None)  # noqa: ASYNC240
     report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,
-                        trajectory=trajectory)
+                        trajectory=trajectory, limits=limits, restarts=restarts)
+    report = report.model_copy(update={"mission_id": mission_id, "run_dir": str(run_dir)})
     if stopped:
         report = report.model_copy(update={"result": "aborted",
                                            "reason": f"stopped by {stopped[0]}"})
+    elif sup.ended is not None and sup.ended[1] != 0:
+        name, code = sup.ended
+        t = f" at t = {rec.nav.t_s:.0f} s" if rec.nav else ""
+        why = (f"the {name}, the vehicle's own process, died{t} ({exit_text(code)}): the "
+               f"vehicle's state after that is unknown")
+        out.write(f"auv run: {why}\n")
+        report = report.model_copy(update={"result": "failed", "reason": why})
     out.write(summary(report) + "\n")
     if report_file:
         write_atomically(report_file, report.model_dump_json(indent=1) + "\n")

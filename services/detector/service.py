@@ -31,6 +31,7 @@ from schemas.multibeam import MultibeamPing
 from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
 from services.detector.detection import Detection, DetectResult
 from services.detector.soundings import PingBuffer
+from services.detector.spool import Replay, Spool
 
 BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
@@ -62,10 +63,18 @@ def _feed(soundings: np.ndarray, report: bool) -> DetectResult | None:
     return result if report else None
 
 
+def _replay(batches: list[np.ndarray]) -> None:
+    """In the worker: the updates a dead detector made, in order, to the same state."""
+    for batch in batches:
+        _feed(batch, False)
+
+
 class DetectorParams(Model):
     mission: MissionSpec = Field(default_factory=MissionSpec)
     max_soundings: int = Field(30_000_000, gt=0, description="kept at most; then pings dropped")
     seed: int = Field(0, ge=0)
+    spool: str | None = Field(None, description="the run's spool file: every sounding and "
+                              "step, appended; a restarted detector carries on from it")
 
 
 class Detector(Service):
@@ -76,13 +85,15 @@ class Detector(Service):
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
-        return {"mission": setup.spec.model_dump(mode="json")}
+        return {"mission": setup.spec.model_dump(mode="json"),
+                "spool": setup.file("spool", ext="bin")}
 
     async def run(self) -> None:
         spec = self.params.mission
         self.buffer = PingBuffer(spec.multibeam.max_range, self.params.max_soundings)
         self.found: dict[int, tuple[float, str]] = {}  # target id: (t_s, during) first found
         self.reports = 0
+        self.seen: set[int] = set()  # ping numbers kept: the bus's history may repeat some
         self.surveyed = asyncio.Event()
         self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
         self.lock = asyncio.Lock()  # one feed at a time, in order
@@ -94,14 +105,67 @@ class Detector(Service):
             self.pool = pool
             await pool.warmed()
             await pool.run(_start, spec, self.params.seed)
+            self.spool: Spool | None = None
+            if self.params.spool:
+                self.spool, replay = Spool.open(self.params.spool)
+                try:
+                    await self._resume(replay)
+                except BaseException:
+                    self.spool.close()
+                    raise
             # Ready once warm: warming on the survey's time would take the CPU from it.
             self.ctx.ready()
-            await run_with_daemons(queries.serve(self._on_query, concurrency=1),
-                                   self._survey_end(events), pings.feed(self._on_ping),
-                                   self._stream())
+            try:
+                await run_with_daemons(queries.serve(self._on_query, concurrency=1),
+                                       self._survey_end(events), pings.feed(self._on_ping),
+                                       self._stream())
+            finally:
+                if self.spool is not None:
+                    self.spool.close()
+
+    async def _resume(self, replay: Replay) -> None:
+        """Carry on from a dead detector's spool: its soundings kept, its updates made again
+        in their order (the same state and target ids), its reports counted."""
+        if not replay.records:
+            return
+        started = time.perf_counter()
+        batches = []
+        for kind, rec in replay.records:
+            if kind == "P":
+                seq, rows = rec
+                self.buffer.keep(seq, rows)
+                self.seen.add(seq)
+            elif kind == "F":
+                batches.append(self.buffer.take(rec["up_to"]))
+            else:
+                self.reports = rec["seq"] + 1
+                for k in rec["new"]:
+                    self.found.setdefault(k, (rec["t_s"], rec["during"]))
+                if rec["during"] == "survey":
+                    self._survey_cut = self.buffer.last_seq
+                    self.surveyed.set()
+        with self.ctx.computing("detect"):
+            await self.pool.run(_replay, batches)
+        self.log.info("spool_resumed", pings=replay.pings, soundings=replay.soundings,
+                      updates=len(batches), reports=self.reports,
+                      surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
+                      took_s=round(time.perf_counter() - started, 3))
+
+    async def _fed(self, up_to_seq: int | None, report: bool) -> DetectResult | None:
+        """One update of the worker's detection, spooled first (a restart makes it again)."""
+        batch = self.buffer.take(up_to_seq)
+        if self.spool is not None:
+            self.spool.feed(up_to_seq, report)
+        return await self.pool.run(_feed, batch, report)
 
     def _on_ping(self, ping: MultibeamPing) -> None:
+        if ping.seq in self.seen:
+            return  # already kept (a restart hears the recent pings again)
         taken = self.buffer.add(ping)
+        if taken.kept:
+            self.seen.add(ping.seq)
+            if self.spool is not None:
+                self.spool.ping(ping.seq, ping.soundings)
         self.arrived.set()
         if taken.implausible is not None:
             self.log.warning("ping_refused", seq=ping.seq, reason=taken.implausible)
@@ -121,17 +185,19 @@ class Detector(Service):
                 await asyncio.sleep(0.05)
             async with self.lock:
                 if self.surveyed.is_set():
-                    batch = self.buffer.take()
+                    cut = None
                 elif self._survey_cut is None:
-                    batch = self.buffer.take(self.buffer.last_seq - UNSURE_PINGS)
+                    cut = self.buffer.last_seq - UNSURE_PINGS
                 else:
                     continue  # the survey's report is being made: it takes what is left
-                if len(batch):
-                    await self.pool.run(_feed, batch, False)
+                if self.buffer.waiting_up_to(cut):
+                    await self._fed(cut, False)
 
     _survey_cut: int | None = None  # the survey's last ping, once its end is announced
 
     async def _survey_end(self, events: Subscription[FrontseatEvent]) -> None:
+        if self.surveyed.is_set():
+            return  # reported before a restart
         async for ev in events:
             if ev.kind == "survey_done":
                 break
@@ -163,7 +229,8 @@ class Detector(Service):
                       label: str = "") -> DetectionReport:
         async with self.lock:
             started = time.perf_counter()
-            result = await self.pool.run(_feed, self.buffer.take(up_to_seq), True)
+            result = await self._fed(up_to_seq, True)
+            assert result is not None
             detect_s = time.perf_counter() - started
             t = self.ctx.clock.now()
             # New since the last report published (the worker's own updates between reports
@@ -175,6 +242,8 @@ class Detector(Service):
                                 self.reports, during, self.found, new)
             self.ctx.publisher(BATHYMETRY).put(result.bathymetry.model_copy(update={"t_s": t}))
             self.ctx.publisher(DETECTION).put(report)
+            if self.spool is not None:
+                self.spool.report(report.seq, t, during, new)
             self.reports += 1
         self.log.info("detection_done", seq=report.seq, during=during, label=label,
                       soundings=result.soundings, targets=len(report.targets),

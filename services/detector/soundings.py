@@ -54,10 +54,19 @@ class PingBuffer:
         if self.count + len(ping.soundings) > self.max_soundings:
             self.refused += 1
             return Taken(False)
-        self.waiting.append((ping.seq, ping.soundings))
-        self.count += len(ping.soundings)
-        self.pings += 1
+        self.keep(ping.seq, ping.soundings)
         return Taken(True)
+
+    def keep(self, seq: int, soundings: np.ndarray) -> None:
+        """Keep a ping's soundings as they are (one taken before, as from a spool)."""
+        self.last_seq = max(self.last_seq, seq)
+        self.waiting.append((seq, soundings))
+        self.count += len(soundings)
+        self.pings += 1
+
+    def waiting_up_to(self, up_to_seq: int | None) -> bool:
+        """Whether any sounding of the pings up to `up_to_seq` (all: None) waits."""
+        return any(len(s) for seq, s in self.waiting if up_to_seq is None or seq <= up_to_seq)
 
     @property
     def waiting_soundings(self) -> int:

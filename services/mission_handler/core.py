@@ -46,8 +46,35 @@ PLANS_REMEMBERED = 5  # holds are sized for the slowest of the latest queries
 FINAL_APPROACH_S = 8.0  # mission: this close to the end of the last path (the follower
 # calls a path done up to its acceptance radius before the end), "done" is near
 LOST_CONTROL = ("deadline_missed", "setpoint_timeout")
+# Control is asked back only while the follower is heard on a path of ours: its setpoints are
+# what take control, so a request without them would only be granted and lost again.
+FOLLOWER_FRESH_S = 3.0  # mission: its progress is this recent
+CONTROL_RETRY_S = 5.0  # mission: a request not answered by control is repeated after this,
+CONTROL_RETRY_MAX_S = 60.0  # doubled each time up to this
 # Asking the planner again cannot help with these.
 FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
+
+
+# A query that finds no planner (or detector) is asked again after this, doubled each time:
+ABSENT_RETRY_S = 0.5  # mission s
+ABSENT_RETRY_MAX_S = 8.0
+
+
+@dataclass
+class Absent:
+    """A service a query found not there (being restarted, say): since when, and when to
+    ask again."""
+
+    since_t: float
+    retry_t: float
+    wait_s: float = ABSENT_RETRY_S
+
+    def again(self, t_s: float) -> float:
+        """Ask again later; the wait until then (mission s)."""
+        wait = self.wait_s
+        self.retry_t = t_s + wait
+        self.wait_s = min(2.0 * wait, ABSENT_RETRY_MAX_S)
+        return wait
 
 
 # -- what the core is told ------------------------------------------------------------------
@@ -117,6 +144,7 @@ class Job:
     reason: str = ""
     asked: str | None = None  # the request in flight...
     asked_wall_s: float = 0.0  # ...since this wall time
+    absent: Absent | None = None  # no planner was there at the last ask
 
 
 class MissionCore:
@@ -135,6 +163,10 @@ class MissionCore:
         self.last_points: np.ndarray | None = None  # of the last path sent
         self.progress_id: str | None = None
         self.progress_along = 0.0
+        self.progress_t_s: float | None = None  # mission time of the follower's last word
+        self.want_control: str | None = None  # why control is to be asked back (None: it is not)
+        self._control_asked_t: float | None = None  # mission s of the last request...
+        self._control_retry_s = CONTROL_RETRY_S  # ...and the wait before the next
         self.done_paths: set[str] = set()
         self.lost = False  # the frontseat fell back to its idle circle...
         self.lost_at_s: float | None = None  # ...at this mission time
@@ -149,7 +181,8 @@ class MissionCore:
         self._waited_from = math.inf  # wall s: since when the detection is waited for
         # Detection again after each pass flown: (during, label) wanted, and the label asked.
         self.detect_wanted: list[tuple[str, str]] = []
-        self.detect_asked: str | None = None
+        self.detect_asked: tuple[str, str] | None = None  # (during, label) in flight
+        self.detector_absent: Absent | None = None
         self._bathymetry_until = -math.inf  # wall s: no query before, without bathymetry
         self._out: list[Action] = []
         if self.resuming:
@@ -188,13 +221,29 @@ class MissionCore:
 
     def on_detect_answered(self, report: DetectionReport | None, reason: str,
                            now: Now) -> list[Action]:
-        """The DETECT query came back: with a report, or failed (`reason`), when the mission
-        goes on with what it has."""
-        if report is None:
-            self.log.warning("detect_failed", label=self.detect_asked, reason=reason)
-        self.detect_asked = None
+        """The DETECT query came back: with a report, or failed (`reason`). No detector
+        there: asked again with back-off, up to `service_wait_s`; then, or on any other
+        failure, the mission goes on with what it has, and says what it missed."""
+        asked, self.detect_asked = self.detect_asked, None
         if report is not None:
+            self.detector_absent = None
             return self.on_detection(report, now)
+        during, label = asked or ("fill", "?")
+        if reason.startswith("no_queryable"):
+            absent = self.detector_absent or Absent(since_t=now.t_s, retry_t=now.t_s)
+            self.detector_absent = absent
+            waited = now.t_s - absent.since_t
+            if waited < self.params.service_wait_s:
+                self.detect_wanted.append((during, label))
+                self.log.warning("detector_absent", label=label, waited_s=round(waited, 1),
+                                 retry_in_s=absent.again(now.t_s))
+                return self._advance(now)
+            reason = f"no detector for {waited:.0f} s"
+        self.detector_absent = None
+        self.log.warning("detect_failed", label=label, reason=reason)
+        self.state.unfinished.append(f"the detection after {label} failed ({reason}): a "
+                                     f"target it would have shown is not inspected"[:300])
+        self._save()
         return self._advance(now)
 
     def on_bathymetry(self, model: BathymetryModel, now: Now) -> list[Action]:
@@ -203,6 +252,7 @@ class MissionCore:
 
     def on_progress(self, pr: PathProgress, now: Now) -> list[Action]:
         self.progress_id, self.progress_along = pr.path_id, pr.along_m
+        self.progress_t_s = pr.t_s
         new = set(pr.done) - self.done_paths
         if new:
             self.done_paths |= new
@@ -214,6 +264,7 @@ class MissionCore:
         if job is None or reply.request_id != job.asked:
             return self._advance(now)  # an answer to a question no longer asked
         job.asked = None
+        job.absent = None
         self._measured(job, now)
         sub = job.sub
         self._last_planning_s = reply.planning_s
@@ -235,6 +286,22 @@ class MissionCore:
             return self._advance(now)
         job.asked = None
         self._measured(job, now)
+        if reason == "no_queryable":
+            # No planner there (restarting, say): ask again with back-off, for a while.
+            absent = job.absent or Absent(since_t=now.t_s, retry_t=now.t_s)
+            job.absent = absent
+            waited = now.t_s - absent.since_t
+            if waited < self.params.service_wait_s:
+                self.log.warning("planner_absent", label=job.sub.label,
+                                 waited_s=round(waited, 1), retry_in_s=absent.again(now.t_s))
+                return self._advance(now)
+            job.reason = (f"planner: not there for {waited:.0f} s of mission time "
+                          f"(the limit: {self.params.service_wait_s:g} s)")
+            self.log.warning("plan_failed", label=job.sub.label, reason="no_planner",
+                             waited_s=round(waited, 1))
+            self._skip(job)
+            return self._advance(now)
+        job.absent = None
         job.reason = f"planner: {reason}: {detail}"[:500]
         self.log.warning("plan_failed", label=job.sub.label, attempt=job.attempt,
                          reason=reason, detail=detail[:200])
@@ -260,6 +327,7 @@ class MissionCore:
         state = self.state
         if state.mission_done or state.handover_t_s is None:
             return
+        self._ask_control(now)
         if self.resuming:
             if now.nav is None:
                 return
@@ -279,6 +347,10 @@ class MissionCore:
             self._waited_from = now.wall_s
         if not state.subareas and state.detection is None:
             if not self._make_subareas(now):
+                waited = now.t_s - state.handover_t_s
+                if self.report is None and waited > self.params.report_wait_s:
+                    self._no_detection(now, waited)
+                    return
                 # Control is held while the detector works: the path ahead is kept as long as
                 # a query needs, looked at every half wall second of the wait.
                 if self.report is None and now.wall_s - self._waited_from >= KEEP_AHEAD_WAIT_S:
@@ -294,6 +366,10 @@ class MissionCore:
             if self.job is not None and self.job.asked is not None:
                 self._extend_hold(now)
                 return  # waiting for the planner
+            if self.job is not None and self.job.absent is not None \
+                    and now.t_s < self.job.absent.retry_t:
+                self._keep_ahead(now)
+                return  # no planner at the last ask: asked again after the back-off
             if self.lost and self.job is None:
                 if now.nav is None:
                     return
@@ -316,12 +392,24 @@ class MissionCore:
         the newest pass covers the older ones)."""
         if not self.detect_wanted or self.detect_asked is not None:
             return
+        if self.detector_absent is not None and now.t_s < self.detector_absent.retry_t:
+            return
         kinds = {during for during, _ in self.detect_wanted}
         during = "fill" if "fill" in kinds else "inspection"
         label = self.detect_wanted[-1][1]
         self.detect_wanted.clear()
-        self.detect_asked = label
+        self.detect_asked = (during, label)
         self._out.append(AskDetector(DetectRequest(t_s=now.t_s, during=during, label=label)))
+
+    def _no_detection(self, now: Now, waited_s: float) -> None:
+        """The survey's detection never came: the handler has no soundings to find targets
+        or gaps with, so it says so and hands the vehicle back."""
+        why = (f"no detection within {waited_s:.0f} s of the handover (the limit: "
+               f"{self.params.report_wait_s:g} s): the detector did not report, and the handler "
+               f"has no soundings to find targets or gaps with; nothing was inspected or filled")
+        self.log.error("no_detection", waited_s=round(waited_s, 1))
+        self.state.unfinished.append(why)
+        self._mission_done(now)
 
     def _add_inspections(self, report: DetectionReport) -> None:
         """An inspection pass for each target no subarea has inspected or will (never one
@@ -423,7 +511,7 @@ class MissionCore:
 
     def _mission_done(self, now: Now) -> None:
         self._out.append(SendCommand(FrontseatCommand(t_s=now.t_s, kind="mission_done",
-                                                      reason=self.summary())))
+                                                      reason=self.summary()[:500])))
         self.state.mission_done = True
         self._save()
         self.phase = Phase.DONE
@@ -455,7 +543,8 @@ class MissionCore:
         it would in the water."""
         if self.state.handover_t_s is None or self.state.mission_done:
             return False
-        if not self.state.subareas or (self.job is not None and self.job.asked is not None):
+        if not self.state.subareas or (self.job is not None and (
+                self.job.asked is not None or self.job.absent is not None)):
             return True
         if self.detect_asked is not None:
             return True
@@ -564,16 +653,42 @@ class MissionCore:
         self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m, depth_m=nav.depth_m,
                          heading_rad=nav.heading_rad)
         self._hold(self.planning_mission_s(now.compute_speed), now, mode="replace")
+        self.want_control = why
+        self._control_asked_t = None
+        self._control_retry_s = CONTROL_RETRY_S
+        self._ask_control(now)
+        self._save()
+
+    def _ask_control(self, now: Now) -> None:
+        """Ask the frontseat for control while it is wanted, once the follower is heard on
+        a path sent since; again after a back-off while the frontseat does not give it."""
+        why = self.want_control
+        if why is None:
+            return
+        fs = now.frontseat
         # The frontseat says the event before its status: only a status newer than the loss
         # can say that control is already back.
-        fs = now.frontseat
-        in_control = (fs is not None and fs.mode is Mode.BACKSEAT
-                      and (self.lost_at_s is None or fs.t_s > self.lost_at_s))
-        if not in_control:
-            self._out.append(SendCommand(FrontseatCommand(t_s=now.t_s, kind="request_control",
-                                                          reason=why)))
-        self.log.info("control_requested", reason=why)
-        self._save()
+        if fs is not None and (fs.mode in (Mode.SURFACE, Mode.ENDED) or (
+                fs.mode is Mode.BACKSEAT and (self.lost_at_s is None or fs.t_s > self.lost_at_s))):
+            self.want_control = None
+            return
+        if not self.follower_ready(now):
+            return
+        last = self._control_asked_t
+        if last is not None:
+            if now.t_s - last < self._control_retry_s:
+                return
+            self._control_retry_s = min(2.0 * self._control_retry_s, CONTROL_RETRY_MAX_S)
+        self._control_asked_t = now.t_s
+        self._out.append(SendCommand(FrontseatCommand(t_s=now.t_s, kind="request_control",
+                                                      reason=why)))
+        self.log.info("control_requested", reason=why, again=last is not None)
+
+    def follower_ready(self, now: Now) -> bool:
+        """The follower is heard lately, and on (or queued with) a path this handler sent."""
+        if self.progress_t_s is None or now.t_s - self.progress_t_s > FOLLOWER_FRESH_S:
+            return False
+        return self.progress_id in {s.path_id for s in self.sent}
 
     # -- what the handler tells -----------------------------------------------------------------
 
@@ -590,7 +705,7 @@ class MissionCore:
             subareas_done=sum(s.status == "done" for s in subs),
             subareas_skipped=sum(s.status == "skipped" for s in subs),
             current=flying.label if flying else None, planning=self.planning,
-            detail=detail[:500])
+            detail=detail[:500], unfinished=list(self.state.unfinished))
 
     def flying(self) -> SubareaState | None:
         """The subarea whose path the follower is on (None: a hold path, or nothing yet)."""
@@ -604,7 +719,8 @@ class MissionCore:
         done = sum(s.status == "done" for s in subs)
         skipped = [f"{s.label} ({s.reason})" for s in subs if s.status == "skipped"]
         text = f"{done} of {len(subs)} subareas done"
-        return text + (f"; skipped: {', '.join(skipped)}" if skipped else "")
+        text += f"; skipped: {', '.join(skipped)}" if skipped else ""
+        return text + "".join(f"; {u}" for u in self.state.unfinished)
 
     def limits(self) -> VehicleLimits:
         """What the planner is asked to keep: the vehicle's, with room for tracking."""

@@ -11,11 +11,19 @@ from schemas.mission import MissionSpec
 class HandlerParams(Model):
     mission: MissionSpec = Field(default_factory=MissionSpec)
     checkpoint: str | None = Field(None, description="progress file; resumed when present")
+    mission_id: str | None = Field(
+        None, description="the mission's id: a checkpoint is resumed only when it is its own")
     plan_budget_s: float = Field(1.0, gt=0, description="planner budget per query, wall s")
     plan_timeout_s: float = Field(15.0, gt=0, description="give up on a query after, wall s")
     detect_timeout_s: float = Field(
         30.0, gt=0, description="give up on detecting again after a pass, wall s; the mission "
         "goes on with what it has")
+    report_wait_s: float = Field(
+        120.0, gt=0, description="mission s after the handover to wait for the survey's "
+        "detection; then the mission ends, saying why")
+    service_wait_s: float = Field(
+        60.0, gt=0, description="mission s a query waits, with back-off, for a planner or "
+        "detector that is not there (being restarted); then the subarea is skipped")
     first_plan_s: float = Field(
         3.0, gt=0, description="expected wall time from handover to the first plan: detection "
         "and one query; the first straight path is that long in mission time")

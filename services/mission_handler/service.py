@@ -81,7 +81,7 @@ class MissionHandler(Service):
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
         return {"mission": setup.spec.model_dump(mode="json"),
-                "checkpoint": setup.file("checkpoint")}
+                "checkpoint": setup.file("checkpoint"), "mission_id": setup.mission_id}
 
     async def run(self) -> None:
         ctx = self.ctx
@@ -174,13 +174,19 @@ class MissionHandler(Service):
             pub.put(self.core.status(t, self.ctx.detail))
 
     def _load(self) -> MissionCheckpoint:
-        path = self.params.checkpoint
+        """This mission's checkpoint, if it left one; never another mission's."""
+        path, mine = self.params.checkpoint, self.params.mission_id
         if path and Path(path).exists():
             try:
-                return load_checkpoint(path)
+                state = load_checkpoint(path)
             except FileError as exc:
                 self.log.error("checkpoint_unreadable", error=str(exc))
-        return MissionCheckpoint()
+            else:
+                if state.mission_id == mine:
+                    return state
+                self.log.warning("checkpoint_of_another_mission", path=path,
+                                 theirs=state.mission_id, ours=mine)
+        return MissionCheckpoint(mission_id=mine)
 
     def _save(self, state: MissionCheckpoint) -> None:
         if self.params.checkpoint:

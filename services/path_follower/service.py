@@ -56,6 +56,7 @@ class PathFollower(Service):
                        max_depth_m=p.max_depth_m))
         self.nav: NavState | None = None
         self.mode: Mode | None = None
+        self.requested = False  # the frontseat's word: control asked for, not yet taken
         self.setpoints = self.ctx.publisher(SETPOINT)
         self.progress = self.ctx.publisher(PATH_PROGRESS)
         navs = self.ctx.subscribe(NAV)
@@ -70,12 +71,23 @@ class PathFollower(Service):
         self._answer(nav)
 
     def _on_status(self, status: FrontseatStatus) -> None:
-        was, self.mode = self.mode, status.mode
-        if self.mode in BACKSEAT_STEERS and was not in BACKSEAT_STEERS and self.nav is not None:
-            self._answer(self.nav)  # given control: answer now, not at the next fix
+        was = self._steers()
+        self.mode, self.requested = status.mode, status.control_requested
+        if self._steers() and not was and self.nav is not None:
+            self._answer(self.nav)  # given control (or asked to take it): answer now
+
+    def _steers(self) -> bool | None:
+        """Whether to send setpoints: in control, or in the idle circle when the backseat has
+        asked for control back and there is a path to fly (its first setpoint takes control;
+        the own hold never does)."""
+        if self.mode is None:
+            return None
+        if self.mode is Mode.LOITER and self.requested:
+            return self.paths.current() is not None
+        return self.mode in BACKSEAT_STEERS
 
     def _answer(self, nav: NavState) -> None:
-        in_control = None if self.mode is None else self.mode in BACKSEAT_STEERS
+        in_control = self._steers()
         step = self.paths.step(nav.t_s, nav, self.ctx.name, in_control, self.params.speed_mps)
         if step.setpoint is not None:
             self.setpoints.put(step.setpoint)

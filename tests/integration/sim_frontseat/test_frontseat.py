@@ -110,7 +110,8 @@ async def test_silence_mid_way_gives_loiter_and_a_request_gives_control_back(
         bs.command("request_control")
         await bs.hold(180.0, 8.0, 1.5, for_s=30.0)
         after = [e.kind for e in bs.events[before:]]
-        assert after == ["control_granted"], after  # and no timeout since
+        # the request arms the grant; the first setpoint after it takes control
+        assert after == ["control_requested", "control_granted"], after  # and no timeout since
         assert bs.status is not None and bs.status.mode is Mode.BACKSEAT
         assert heading_error_deg(bs.nav[-1].heading_rad, 180.0) < 3.0
 

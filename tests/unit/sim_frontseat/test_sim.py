@@ -238,7 +238,13 @@ def test_frontseat_deadline_timeout_request_and_mission_timer_without_a_bus():
     assert sim.t == pytest.approx(t_handover + 2.0 + 2.0, abs=0.25)
     assert sim.setpoint(sp) == "ignored"
     assert sim.frontseat.on_request_control(sim.t)
+    assert sim.mode is Mode.LOITER  # a request arms the grant...
+    assert sim.frontseat.status(sim.t).control_requested
+    sim.step()
+    assert sim.mode is Mode.LOITER
+    assert sim.setpoint(sp) == "clamped"  # ...the first valid setpoint after it takes control
     assert sim.mode is Mode.BACKSEAT
+    assert not sim.frontseat.status(sim.t).control_requested
     assert not sim.frontseat.on_request_control(sim.t)  # already in control
     while sim.mode is not Mode.ENDED:
         sim.step()

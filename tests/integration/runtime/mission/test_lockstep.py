@@ -109,7 +109,7 @@ def test_a_slow_first_plan_is_held_with_circles_and_control_is_kept(tmp_path: Pa
                and math.dist(p.path[0], p.path[-1]) < 1e-3]
     assert circles, [(p.kind, p.length_m) for p in report.plan]
     assert all(p.length_m > 2 * math.pi * 20 for p in circles)
-    log = (tmp_path / "out" / "tiny.log").read_text()
+    log = (Path(report.run_dir) / "tiny.log").read_text()
     assert '"event":"hold_extended"' in log
 
 

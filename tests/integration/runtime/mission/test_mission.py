@@ -194,7 +194,8 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
     assert report.coverage.final_pct >= 99.0
     # the restarted handler did not start over: each subarea was flown, none was skipped
     assert "skipped" not in report.reason
-    log = (tmp_path / "tiny.log").read_text()
+    assert report.run_dir is not None and Path(report.run_dir).parent == tmp_path / "runs"
+    log = (Path(report.run_dir) / "tiny.log").read_text()
     assert '"event":"resuming"' in log
 
 

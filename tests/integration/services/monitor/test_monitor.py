@@ -219,9 +219,13 @@ async def _monitor_cannot_command(endpoint: str, watcher: Bus, crew: Bus) -> Non
                                 timeout_s=0.5)
         assert err.value.reason != "no_path" and asked == ["x"]  # the monitor's never does
         serving.cancel()
-    # The vehicle's own identity is obeyed: control back, then setpoints.
+    # The operator's identity is obeyed: control asked back, then taken by a setpoint.
     crew.publisher(FRONTSEAT_COMMAND).put(FrontseatCommand(t_s=after.t_s,
                                                            kind="request_control"))
+    asked = await events.next(timeout_s=30)
+    assert asked.kind == "control_requested" and asked.mode is Mode.LOITER
+    crew.publisher(SETPOINT).put(Setpoint(t_s=after.t_s, heading_rad=0.0, depth_m=12.0,
+                                          surge_mps=1.5))
     granted = await events.next(timeout_s=30)
     assert granted.kind == "control_granted"
     # A wrong password is refused, and so is a made-up user.

@@ -3,6 +3,7 @@ messages and moments, and what it returns is checked against the mission's rules
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -327,6 +328,85 @@ def test_a_detector_that_does_not_answer_leaves_the_mission_to_end_with_what_it_
     flown(c, fly_all(c, req))
     (cmd,) = commands(c.on_detect_answered(None, "timeout: no reply", now(t=1510.0)))
     assert cmd.kind == "mission_done"
+    # and says what it missed: the mission is not complete
+    assert c.status(1511.0).unfinished and "failed (timeout" in cmd.reason
+
+
+@settings(max_examples=25)
+@given(back_after_s=st.floats(0.0, 200.0), wait_s=st.floats(5.0, 100.0))
+def test_a_missing_planner_is_asked_again_with_back_off_until_the_limit(back_after_s, wait_s):
+    c, _ = handed_over(service_wait_s=wait_s)
+    c.on_bathymetry(flat(), now())
+    (req,) = asks(c.on_detection(report(1, 1), now()))
+    t, asked_at = 900.0, [900.0]
+    skipped = False
+    while t < 900.0 + back_after_s and not skipped:
+        out = c.on_plan_failed(req.request_id, "no_queryable", "nothing serves", now(t=t))
+        assert c.awaiting_computation() or c.job is None  # the wait is the backseat's time
+        nxt = []
+        while not nxt and t < 1500.0:
+            t += 0.25
+            out = c.on_tick(now(t=t))
+            nxt = asks(out)
+            skipped = any(s.status == "skipped" for s in c.state.subareas)
+            if skipped:
+                break
+        if nxt:
+            req = nxt[0]
+            asked_at.append(t)
+    gaps = np.diff(asked_at)
+    # asked again only after each wait, the waits growing, never past the limit
+    assert all(g >= 0.5 - 1e-9 for g in gaps)
+    assert all(b >= a - 0.25 for a, b in itertools.pairwise(gaps))
+    first = c.state.subareas[0]
+    if back_after_s + 8.5 < wait_s:
+        assert not skipped  # it came back in time: the subarea is still to be flown
+        c.on_plan_reply(answer(req), now(t=t))
+        assert first.status in ("planned", "pending") and first.reason == ""
+    elif back_after_s > wait_s + 8.5:
+        assert skipped
+        sub = next(s for s in c.state.subareas if s.status == "skipped")
+        assert "not there for" in sub.reason and sub.reason.endswith(f"{wait_s:g} s)")
+        assert asked_at[-1] - 900.0 <= wait_s + 8.0 + 0.25
+
+
+def test_no_survey_detection_within_the_limit_ends_the_mission_saying_why():
+    c, _ = handed_over(report_wait_s=90.0)
+    c.on_bathymetry(flat(), now())
+    assert commands(c.on_tick(now(t=985.0))) == []  # still waiting, holding control
+    assert c.awaiting_computation()
+    (cmd,) = commands(c.on_tick(now(t=991.0)))
+    assert cmd.kind == "mission_done" and "no detection within 91 s" in cmd.reason
+    (why,) = c.status(992.0).unfinished
+    assert "no soundings to find targets or gaps" in why
+    assert c.state.subareas == [] and c.state.mission_done
+
+
+def test_a_missing_detector_is_asked_again_then_the_mission_ends_with_what_it_has():
+    c, req = planning()
+    c.params = c.params.model_copy(update={"service_wait_s": 20.0})
+    out = flown(c, fly_all(c, req))
+    assert len(detect_asks(out)) == 1
+    t, asks_seen = 1500.0, 1
+    while not c.state.mission_done:
+        out = c.on_detect_answered(None, "no_queryable: nothing serves", now(t=t))
+        while not detect_asks(out) and not c.state.mission_done and t < 1600.0:
+            t += 0.25
+            out = c.on_tick(now(t=t))
+        asks_seen += bool(detect_asks(out))
+        assert t < 1600.0
+    assert 3 <= asks_seen <= 8  # 0.5, 1, 2, 4, 8 ... s apart, up to 20 s
+    assert 1520.0 <= t <= 1530.0
+    assert any("no detector for" in u for u in c.state.unfinished)
+    # before the limit a detector that answers is heard as usual
+    c2, req2 = planning()
+    flown(c2, fly_all(c2, req2))
+    c2.on_detect_answered(None, "no_queryable: nothing serves", now(t=1500.0))
+    out = c2.on_tick(now(t=1501.0))
+    assert detect_asks(out)
+    again = report().model_copy(update={"seq": 1, "t_s": 1501.0, "during": "fill"})
+    (cmd,) = commands(c2.on_detect_answered(again, "", now(t=1502.0)))
+    assert cmd.kind == "mission_done" and c2.state.unfinished == []
 
 
 def test_nothing_found_means_done_at_once():
@@ -339,6 +419,12 @@ def test_nothing_found_means_done_at_once():
 # -- losing and taking back control --------------------------------------------------------
 
 
+def heard(c: MissionCore, path_id: str | None, t: float, mode=Mode.LOITER) -> list:
+    """The follower's progress, on `path_id`, at mission time t."""
+    return c.on_progress(PathProgress(t_s=t, path_id=path_id, along_m=0, length_m=0,
+                                      cross_track_m=0, queued=0), now(t=t, mode=mode))
+
+
 def test_control_lost_is_taken_back_from_where_the_vehicle_is():
     c, req = planning()
     fly_all(c, req)
@@ -346,12 +432,44 @@ def test_control_lost_is_taken_back_from_where_the_vehicle_is():
                      now(mode=Mode.LOITER, n=50.0, e=60.0, depth=12.0, heading=2.0))
     hold = paths(out)[0]
     assert hold.mode == "replace" and np.allclose(hold.path.points[0], (50.0, 60.0, 12.0))
-    (cmd, *_) = commands(out)
-    assert cmd.kind == "request_control"
+    assert commands(out) == []  # not before the follower is heard on the new hold
+    assert [m.kind for m in commands(heard(c, hold.path.path_id, 900.5))] == ["request_control"]
     # nothing was flown: every subarea is planned again, from the new hold
     (again,) = asks(out)
     assert (again.start.north_m, again.start.east_m) == pytest.approx(
         tuple(hold.path.points[-1, :2]))
+
+
+@settings(max_examples=30)
+@given(stopped_s=st.floats(0.0, 100.0), answered_after_s=st.integers(0, 120))
+def test_control_is_asked_only_with_a_live_follower_and_then_with_back_off(
+        stopped_s, answered_after_s):
+    c, req = planning()
+    fly_all(c, req)
+    hold = paths(c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER),
+                            now(t=950.0, mode=Mode.LOITER)))[0]
+    # a stopped follower: nothing heard, then heard only on a path from before the loss
+    t = 950.0
+    requests = []
+    while t < 950.0 + stopped_s:
+        t += 1.0
+        requests += commands(c.on_tick(now(t=t, mode=Mode.LOITER)))
+    requests += commands(heard(c, "mission/old/1", t))
+    assert requests == []
+    # it comes back: asked at once, then again only after each doubled back-off, and no
+    # more once the frontseat says BACKSEAT
+    t0 = t + 1.0
+    asked = []
+    for k in range(200):
+        t = t0 + k
+        mode = Mode.BACKSEAT if k >= answered_after_s and asked else Mode.LOITER
+        out = heard(c, hold.path.path_id, t, mode=mode)
+        asked += [t for m in commands(out) if m.kind == "request_control"]
+    assert asked[0] == t0
+    gaps = np.diff(asked)
+    assert all(g >= 5.0 - 1e-9 for g in gaps)
+    assert all(b >= a for a, b in itertools.pairwise(gaps))
+    assert asked[-1] <= t0 + answered_after_s
 
 
 def test_control_is_asked_for_even_when_the_status_has_not_caught_up_with_the_loss():
@@ -360,6 +478,8 @@ def test_control_is_asked_for_even_when_the_status_has_not_caught_up_with_the_lo
     # the frontseat says the event first; its status of the same step comes after
     out = c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER),
                      now(t=950.0, mode=Mode.BACKSEAT))
+    hold = paths(out)[0]
+    out = heard(c, hold.path.path_id, 950.0, mode=Mode.BACKSEAT)
     assert [m.kind for m in commands(out)] == ["request_control"]
 
 
@@ -381,7 +501,7 @@ def test_control_lost_during_a_query_drops_its_answer_and_plans_again():
     out = c.on_plan_reply(answer(req), now(mode=Mode.LOITER, n=-20.0, e=3.0))
     sent = paths(out)
     assert [p.kind for p in sent] == ["hold"] and sent[0].mode == "replace"
-    assert commands(out)[0].kind == "request_control"
+    assert commands(heard(c, sent[0].path.path_id, 900.5))[0].kind == "request_control"
     (again,) = asks(out)
     assert again.goal == req.goal and again.request_id != req.request_id
 
@@ -414,7 +534,7 @@ def test_a_restarted_handler_takes_back_control_and_plans_what_is_left():
     assert again.on_tick(Now(t_s=1001.0, compute_speed=50.0)) == []  # no navigation yet
     out = again.on_tick(now(mode=Mode.LOITER, n=70.0, e=80.0))
     assert paths(out)[0].mode == "replace"
-    assert commands(out)[0].kind == "request_control"
+    assert commands(heard(again, paths(out)[0].path.path_id, 900.5))[0].kind == "request_control"
     assert asks(out) == []  # the retained bathymetry is on its way: the query waits for it
     (req2,) = asks(again.on_bathymetry(flat(), now(wall=0.2)))
     assert req2.bathymetry is not None

@@ -1,0 +1,47 @@
+"""The vehicle's own record of its flight: the trajectory at 1 Hz mission time and the
+extremes flown (vertical speed, altitude, depth) over every navigation step. It is the
+frontseat's, not what was heard on the bus, so the mission report's track and limits come
+from here; written now and then while flying, so a frontseat that dies leaves it too."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from runtime.files import write_atomically
+from schemas.nav import NavState
+from schemas.report import FlownLimits
+
+
+class FlightRecord:
+    def __init__(self) -> None:
+        self.rows: list[list[float | None]] = []
+        self.max_vertical_speed = 0.0
+        self.min_altitude: float | None = None
+        self.max_depth = 0.0
+
+    def add(self, nav: NavState, row: bool) -> None:
+        """One navigation step; `row`: also a trajectory row."""
+        self.max_vertical_speed = max(self.max_vertical_speed, abs(nav.depth_rate_mps))
+        if nav.altitude_m is not None:
+            self.min_altitude = (nav.altitude_m if self.min_altitude is None
+                                 else min(self.min_altitude, nav.altitude_m))
+        self.max_depth = max(self.max_depth, nav.depth_m)
+        if row:
+            self.rows.append([round(nav.t_s, 2), round(nav.north_m, 2), round(nav.east_m, 2),
+                              round(nav.depth_m, 2), None if nav.altitude_m is None
+                              else round(nav.altitude_m, 2),
+                              round(math.degrees(nav.heading_rad) % 360.0, 1)])
+
+    def limits(self) -> FlownLimits:
+        return FlownLimits(
+            max_vertical_speed=round(self.max_vertical_speed, 4),
+            min_altitude=None if self.min_altitude is None else round(self.min_altitude, 3),
+            max_depth=round(self.max_depth, 3))
+
+    def write(self, trajectory: str | Path | None, flown: str | Path | None) -> None:
+        if trajectory:
+            write_atomically(trajectory, json.dumps(self.rows) + "\n")
+        if flown:
+            write_atomically(flown, self.limits().model_dump_json() + "\n")
