@@ -51,6 +51,10 @@ LOST_CONTROL = ("deadline_missed", "setpoint_timeout")
 FOLLOWER_FRESH_S = 3.0  # mission: its progress is this recent
 CONTROL_RETRY_S = 5.0  # mission: a request not answered by control is repeated after this,
 CONTROL_RETRY_MAX_S = 60.0  # doubled each time up to this
+# A follower idle this long (mission s) after a path was sent that it never finished has lost
+# its queue: it was restarted. The lockstep keeps it within a step of the navigation, so a
+# path it was sent has long arrived by then.
+FOLLOWER_FORGOT_S = 5.0
 # Asking the planner again cannot help with these.
 FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
 
@@ -164,12 +168,14 @@ class MissionCore:
         self.progress_id: str | None = None
         self.progress_along = 0.0
         self.progress_t_s: float | None = None  # mission time of the follower's last word
+        self._sent_t_s: float | None = None  # mission time the last path was sent
         self.want_control: str | None = None  # why control is to be asked back (None: it is not)
         self._control_asked_t: float | None = None  # mission s of the last request...
         self._control_retry_s = CONTROL_RETRY_S  # ...and the wait before the next
         self.done_paths: set[str] = set()
         self.lost = False  # the frontseat fell back to its idle circle...
-        self.lost_at_s: float | None = None  # ...at this mission time
+        self.lost_at_s: float | None = None  # ...at this mission time...
+        self.lost_why = ""  # ...for this reason (or the follower lost its paths)
         self.resuming = self.state.handover_t_s is not None and not self.state.mission_done
         self.report: DetectionReport | None = self.state.detection
         self.bathymetry: BathymetryModel | None = None
@@ -202,6 +208,7 @@ class MissionCore:
             self.log.warning("control_lost", kind=ev.kind, t_s=ev.t_s)
             self.lost = True
             self.lost_at_s = ev.t_s
+            self.lost_why = "the frontseat took control"
         return self._advance(now)
 
     def on_detection(self, report: DetectionReport, now: Now) -> list[Action]:
@@ -257,7 +264,23 @@ class MissionCore:
         if new:
             self.done_paths |= new
             self._mark_done()
+        self._check_follower(pr)
         return self._advance(now)
+
+    def _check_follower(self, pr: PathProgress) -> None:
+        """A follower with nothing to fly, long after paths were sent that it never finished,
+        has lost them (it was restarted): the vehicle is taken back as after a loss of
+        control, from where it is, with a fresh hold and the subareas planned again."""
+        if (self.lost or self.state.mission_done or self.state.handover_t_s is None
+                or pr.path_id is not None or pr.queued or self._sent_t_s is None
+                or pr.t_s < self._sent_t_s + FOLLOWER_FORGOT_S):
+            return
+        missing = [s.path_id for s in self.sent if s.path_id not in self.done_paths]
+        if missing:
+            self.log.warning("follower_lost_paths", paths=missing[:5], t_s=pr.t_s)
+            self.lost = True
+            self.lost_at_s = pr.t_s
+            self.lost_why = "the follower lost its paths"
 
     def on_plan_reply(self, reply: PlanReply, now: Now) -> list[Action]:
         job = self.job
@@ -373,7 +396,7 @@ class MissionCore:
             if self.lost and self.job is None:
                 if now.nav is None:
                     return
-                self._take_back("the frontseat took control", now)
+                self._take_back(self.lost_why, now)
                 continue
             if self.job is None:
                 pending = [s for s in state.subareas if s.status == "pending"]
@@ -530,6 +553,7 @@ class MissionCore:
             self.sent.clear()
         self.sent.append(SentPath(path.path_id, path.length_m, kind))
         self.last_points = path.points
+        self._sent_t_s = now.t_s
         end, prev = path.points[-1], path.points[-2]
         self.tail = Pose(north_m=float(end[0]), east_m=float(end[1]), depth_m=float(end[2]),
                          heading_rad=math.atan2(end[1] - prev[1], end[0] - prev[0]) % (2 * math.pi))

@@ -425,3 +425,22 @@ async def test_a_killed_frontseat_fails_the_mission_and_says_so(tmp_path: Path):
     assert "the frontseat, the vehicle's own process, died" in out
     assert "SIGKILL" in report.reason
     assert report.limits is not None and report.trajectory  # its record, up to the last write
+
+
+@pytest.mark.timeout(300)
+async def test_a_follower_killed_at_the_survey_end_is_restarted_and_given_its_paths_again(
+        tmp_path: Path):
+    async with auv_run(tmp_path) as run:
+        assert run.bus is not None
+        events = run.bus.subscribe(FRONTSEAT_EVENT)
+        follower = await run.pid_of("follower")
+        await wait_event(events, "survey_done")
+        os.kill(follower, signal.SIGKILL)
+        code, _, report = await run.finish()
+        assert run.leftovers() == []
+    assert report.result == "completed", report.reason
+    assert code == 0
+    assert [r.service for r in report.restarts] == ["follower"]
+    assert report.coverage.final_pct >= 99.0
+    log = (Path(report.run_dir) / "tiny.log").read_text()
+    assert '"event":"follower_lost_paths"' in log or '"event":"control_lost"' in log

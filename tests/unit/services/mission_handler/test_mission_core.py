@@ -642,3 +642,23 @@ def test_the_handler_awaits_computation_from_the_handover_while_it_plans():
     assert not c.awaiting_computation()  # all planned: flying
     c.on_progress(near_the_end(c), now())
     assert c.awaiting_computation()  # the end of the last path: "done" is near
+
+
+@given(idle_after_s=st.floats(0.0, 30.0))
+def test_a_follower_that_lost_its_paths_is_given_the_vehicle_back_from_where_it_is(
+        idle_after_s):
+    c, req = planning()
+    sent = fly_all(c, req, t=910.0)
+    assert sent
+    # A restarted follower: nothing to fly, nothing done, heard at t.
+    t = 910.0 + idle_after_s
+    out = c.on_progress(PathProgress(t_s=t, path_id=None, along_m=0, length_m=0,
+                                     cross_track_m=0, queued=0),
+                        now(t=t, n=33.0, e=44.0, depth=9.0))
+    if idle_after_s < 5.0:
+        assert paths(out) == [] and not c.lost  # too soon: its paths may be on their way
+        return
+    hold = paths(out)[0]
+    assert hold.mode == "replace" and np.allclose(hold.path.points[0], (33.0, 44.0, 9.0))
+    assert all(s.status == "pending" for s in c.state.subareas)  # planned again
+    assert asks(out)  # from the new hold
