@@ -1,7 +1,8 @@
 """The vehicle's own record of its flight: the trajectory at 1 Hz mission time and the
 extremes flown (vertical speed, altitude, depth) over every navigation step. It is the
 frontseat's, not what was heard on the bus, so the mission report's track and limits come
-from here; written now and then while flying, so a frontseat that dies leaves it too."""
+from here; written at every event and every few seconds while flying, so a frontseat that
+dies leaves it too."""
 
 from __future__ import annotations
 

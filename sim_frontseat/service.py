@@ -258,7 +258,7 @@ class SimFrontseat(Service):
             nav.put(step.nav)
             self.record.add(step.nav, row=sim.steps % LOG_EVERY_STEPS == 0
                             or sim.mode is Mode.ENDED)
-            if time.monotonic() >= next_record:
+            if step.events or time.monotonic() >= next_record:  # on each event, and now and then
                 self._write_record()
                 next_record = time.monotonic() + RECORD_EVERY_WALL_S
             if step.ping is not None:

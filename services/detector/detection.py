@@ -120,6 +120,19 @@ class Detection:
     def soundings(self) -> int:
         return len(self.store)
 
+    def ids(self) -> dict:
+        """The targets' ids as they stand (JSON-ready), for `restore_ids` in a new Detection."""
+        ids = self.identities
+        return {"known": [t.model_dump(mode="json") for t in ids.known.values()],
+                "next_id": ids.next_id}
+
+    def restore_ids(self, ids: dict) -> None:
+        """Take the ids of another Detection (`ids()`): an update over the same soundings then
+        gives its targets the ids they had there, and new ones the ids after them."""
+        known = [ReportTarget.model_validate(t) for t in ids["known"]]
+        self.identities.known = {t.id: t for t in known}
+        self.identities.next_id = int(ids["next_id"])
+
     def update(self) -> DetectResult:
         """Refit the cells with new soundings and report over all of them."""
         t0 = time.perf_counter()

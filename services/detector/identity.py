@@ -1,7 +1,10 @@
 """Targets keep their ids from report to report: a target seen again is the same target,
-refined, never a second one. A new box is the old target whose footprint, grown by MATCH_M,
+refined, never a second one. A new box is the known target whose footprint, grown by MATCH_M,
 it overlaps most (grown, so that two partial views of one object, a strip of it seen at a
-swath's edge and then another, still meet); the rest get the next free ids.
+swath's edge and then another, still meet); the rest get the next free ids. Every target
+ever given an id stays known, with its latest box: one that drops below significance for an
+update (a partial view, then more soundings of the seabed around it) and comes back is still
+the same target.
 """
 
 from __future__ import annotations
@@ -26,19 +29,20 @@ def footprint(t: ReportTarget) -> shapely.Polygon:
 
 
 class Identities:
-    """The ids given so far, and the last report's targets to match against."""
+    """The ids given so far, each with its target's latest box, to match new boxes against."""
 
     def __init__(self) -> None:
-        self.last: list[ReportTarget] = []
+        self.known: dict[int, ReportTarget] = {}
         self.next_id = 0
 
     def assign(self, targets: list[ReportTarget]) -> list[int]:
         """Give each target (in place) its id; the ids that are new."""
+        known = list(self.known.values())
         pairs = []
-        old_fps = [footprint(old).buffer(MATCH_M) for old in self.last]
+        old_fps = [footprint(old).buffer(MATCH_M) for old in known]
         for i, t in enumerate(targets):
             fp = footprint(t).buffer(MATCH_M)
-            for j, old in enumerate(self.last):
+            for j, old in enumerate(known):
                 overlap = fp.intersection(old_fps[j]).area
                 if overlap > 0:
                     pairs.append((-overlap, math.dist(t.center, old.center), i, j))
@@ -47,7 +51,7 @@ class Identities:
         for _, _, i, j in pairs:
             if i in taken_new or j in taken_old:
                 continue
-            targets[i].id = self.last[j].id
+            targets[i].id = known[j].id
             taken_new.add(i)
             taken_old.add(j)
         fresh = []
@@ -56,5 +60,6 @@ class Identities:
                 t.id = self.next_id
                 self.next_id += 1
                 fresh.append(t.id)
-        self.last = [t.model_copy() for t in targets]
+        for t in targets:
+            self.known[t.id] = t.model_copy()
         return fresh

@@ -63,10 +63,23 @@ def _feed(soundings: np.ndarray, report: bool) -> DetectResult | None:
     return result if report else None
 
 
-def _replay(batches: list[np.ndarray]) -> None:
-    """In the worker: the updates a dead detector made, in order, to the same state."""
-    for batch in batches:
-        _feed(batch, False)
+def _ids() -> dict:
+    """In the worker: the target ids as they stand (for the spool, at each report)."""
+    assert _detection is not None
+    return _detection.ids()
+
+
+def _replay(reported: np.ndarray, ids: dict | None, since: np.ndarray) -> None:
+    """In the worker: a dead detector's state again. Every sounding up to its last report in
+    one update, which gives the same planes and targets as its updates did one by one, with
+    its ids as they stood after that report; then whatever it took since, in one more (no one
+    saw the ids of those updates)."""
+    assert _detection is not None
+    if ids is not None:
+        _detection.restore_ids(ids)
+    for batch in (reported, since):
+        if len(batch):
+            _feed(batch, False)
 
 
 class DetectorParams(Model):
@@ -129,25 +142,34 @@ class Detector(Service):
         if not replay.records:
             return
         started = time.perf_counter()
-        batches = []
+        reported: list[np.ndarray] = []  # taken up to the last report...
+        since: list[np.ndarray] = []  # ...and after it
+        ids = None
         for kind, rec in replay.records:
             if kind == "P":
                 seq, rows = rec
                 self.buffer.keep(seq, rows)
                 self.seen.add(seq)
             elif kind == "F":
-                batches.append(self.buffer.take(rec["up_to"]))
+                since.append(self.buffer.take(rec["up_to"]))
             else:
+                reported += since
+                since = []
+                ids = rec.get("ids")
                 self.reports = rec["seq"] + 1
                 for k in rec["new"]:
                     self.found.setdefault(k, (rec["t_s"], rec["during"]))
                 if rec["during"] == "survey":
                     self._survey_cut = self.buffer.last_seq
                     self.surveyed.set()
+
+        def joined(batches: list[np.ndarray]) -> np.ndarray:
+            return np.concatenate(batches) if batches else np.zeros((0, 3), np.float32)
+
         with self.ctx.computing("detect"):
-            await self.pool.run(_replay, batches)
+            await self.pool.run(_replay, joined(reported), ids, joined(since))
         self.log.info("spool_resumed", pings=replay.pings, soundings=replay.soundings,
-                      updates=len(batches), reports=self.reports,
+                      updates=len(reported) + len(since), reports=self.reports,
                       surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
                       took_s=round(time.perf_counter() - started, 3))
 
@@ -243,7 +265,7 @@ class Detector(Service):
             self.ctx.publisher(BATHYMETRY).put(result.bathymetry.model_copy(update={"t_s": t}))
             self.ctx.publisher(DETECTION).put(report)
             if self.spool is not None:
-                self.spool.report(report.seq, t, during, new)
+                self.spool.report(report.seq, t, during, new, await self.pool.run(_ids))
             self.reports += 1
         self.log.info("detection_done", seq=report.seq, during=during, label=label,
                       soundings=result.soundings, targets=len(report.targets),

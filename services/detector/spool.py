@@ -1,14 +1,16 @@
 """The detector's spool: every sounding it kept and every step of its detection, appended to a
 file in the run's directory, so that a restarted detector has the whole mission and carries
-on exactly where the dead one was (the same updates in the same order give the same planes,
-targets and ids).
+on where the dead one was: its soundings up to its last report in one update give the same
+planes and targets (an update equals a batch detection over the same soundings), and the ids
+recorded with that report give them the same ids.
 
 Append-only records, each `type (1 byte) | length (4) | payload | crc32 of payload (4)`:
 `P` a ping kept (its seq, then its soundings as float32 rows), `F` one update of the
-detection (the pings taken, as JSON), `R` a report published (its seq, time, pass and the ids
-it found first). Each record is written with one `write`, so a process killed at any moment
-leaves at most one torn record at the end: reading stops there, and the file is cut back to
-its last whole record before anything is appended.
+detection (the pings taken, as JSON), `R` a report published (its seq, time, pass, the ids it
+found first, and every target's id and box as they stood after it). Each record is written
+with one `write`, so a process killed at any moment leaves at most one torn record at the
+end: reading stops there, and the file is cut back to its last whole record before anything
+is appended.
 """
 
 from __future__ import annotations
@@ -72,9 +74,14 @@ class Spool:
     def feed(self, up_to_seq: int | None, report: bool) -> None:
         self._append(b"F", json.dumps({"up_to": up_to_seq, "report": report}).encode())
 
-    def report(self, seq: int, t_s: float, during: str, new_ids: list[int]) -> None:
-        self._append(b"R", json.dumps({"seq": seq, "t_s": t_s, "during": during,
-                                       "new": new_ids}).encode())
+    def report(self, seq: int, t_s: float, during: str, new_ids: list[int],
+               ids: dict | None = None) -> None:
+        """A report published; `ids`: the targets' ids as they stood after it (what a
+        restart needs to give the same targets the same ids)."""
+        rec = {"seq": seq, "t_s": t_s, "during": during, "new": new_ids}
+        if ids is not None:
+            rec["ids"] = ids
+        self._append(b"R", json.dumps(rec).encode())
 
 
 def read(path: Path) -> Replay:

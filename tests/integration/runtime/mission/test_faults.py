@@ -28,7 +28,15 @@ from schemas.nav import NavState, Setpoint
 from schemas.planning import FollowPath, Route
 from schemas.report import MissionReport
 from schemas.topic import Policy
-from schemas.topics import DETECTION, FOLLOW_PATH, FRONTSEAT_EVENT, HEALTH, NAV, SETPOINT
+from schemas.topics import (
+    DETECTION,
+    FOLLOW_PATH,
+    FRONTSEAT_EVENT,
+    FRONTSEAT_STATUS,
+    HEALTH,
+    NAV,
+    SETPOINT,
+)
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 from tests.integration.runtime.mission.test_mission import tiny_scenario
 
@@ -124,11 +132,12 @@ class Run:
 
 
 @asynccontextmanager
-async def auv_run(tmp: Path, *, speed: str = "50", launch: dict | None = None,
+async def auv_run(tmp: Path, *, speed: str = "max", launch: dict | None = None,
                   scenario: Path | None = None, cwd: Path = REPO,
                   report: bool = True) -> AsyncIterator[Run]:
-    """`auv run` on the tiny mission (or `scenario`) on its own port, watched on the bus as
-    the operator; its whole process group killed at the end if still there."""
+    """`auv run` on the tiny mission (or `scenario`) on its own port, as fast as the lockstep
+    allows, watched on the bus as the operator; its whole process group killed at the end if
+    still there, and every process of it."""
     path = scenario or tiny_scenario(tmp)[0]
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     report_file = tmp / "report.json"
@@ -248,7 +257,7 @@ async def test_hostile_messages_from_other_identities_never_reach_a_service(tmp_
         follower = security.load(security.service_file(creds, "follower"))
         detector = security.load(security.service_file(creds, "detector"))
         # Each sends what is not its own to send; the monitor sends anything.
-        sends = [(follower.service, (DETECTION, FOLLOW_PATH, NAV)),
+        sends = [(follower.service, (DETECTION, FOLLOW_PATH, NAV)),  # junk setpoints too
                  (detector.service, (SETPOINT, FOLLOW_PATH, NAV)),
                  (follower.monitor, (DETECTION, FOLLOW_PATH, SETPOINT, NAV))]
         intruders = []
@@ -279,9 +288,13 @@ async def test_hostile_messages_from_other_identities_never_reach_a_service(tmp_
                 for topic in topics:
                     bus.publisher(topic).put(message[topic.name])
             await asyncio.sleep(0.05)
+        # Junk on a topic the sender owns passes the router, and the frontseat refuses it.
+        for _ in range(5):
+            intruders[0][0].session.put(SETPOINT.key("auv1"), b"\x00 not a setpoint")
         for bus, _ in intruders:
             await bus.close()
         await wait_event(events, "mission_done", timeout_s=200)
+        status = await run.bus.subscribe(FRONTSEAT_STATUS).next(timeout_s=30)
         reports = drain(seen_reports)
         paths = drain(seen_paths)
         setpoints = drain(seen_setpoints)
@@ -291,6 +304,7 @@ async def test_hostile_messages_from_other_identities_never_reach_a_service(tmp_
     assert not [p for p in paths if p.label == "hostile"] and paths
     assert not [s for s in setpoints if s.source == "hostile"] and setpoints
     assert not [n for n in navs if n.depth_m == 89.6] and navs
+    assert status.setpoints_rejected >= 5  # the junk: refused and counted, nothing crashed
     assert report.result == "completed", report.reason
     assert code == 0
     (truth,) = scenario.targets
@@ -333,7 +347,7 @@ async def test_auv_run_killed_leaves_nothing_once_the_next_run_on_its_endpoint_s
         first.heard()
         # the next run on that endpoint cleans up whatever is left
         second = subprocess.Popen(  # noqa: ASYNC220
-            auv_command("run", "--scenario", str(path), "--speed", "50", "--listen",
+            auv_command("run", "--scenario", str(path), "--speed", "max", "--listen",
                         first.endpoint, "--report", str(tmp_path / "b.json")),
             cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
             text=True, start_new_session=True)

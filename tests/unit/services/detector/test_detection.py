@@ -8,7 +8,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from schemas.scenario import Hill
@@ -16,7 +16,7 @@ from services.detector import detect
 from services.detector.detection import Detection
 from services.detector.significance import Evidence, judge
 from services.detector.targets import TargetBox
-from sim_frontseat.clouds import BoxTarget, survey
+from sim_frontseat.clouds import BoxTarget, CylinderTarget, survey
 from sim_frontseat.random_worlds import random_world
 from tests.helpers.surveys import lane_pings, small
 from tests.unit.services.detector.test_detector import PLAN, SLOTS, seabed, target_at
@@ -51,10 +51,50 @@ def test_an_updated_detection_equals_one_over_the_same_soundings(objects, cuts, 
     assert last.soundings == batch.soundings
 
 
+@examples(6)
+@given(objects=st.lists(st.sampled_from(range(4)), min_size=2, max_size=4, unique=True)
+       .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
+       chunks=st.integers(2, 8), report_at=st.floats(0.3, 1.0), seed=st.integers(0, 2**16))
+def test_a_restart_from_the_soundings_and_the_ids_gives_the_same_targets_the_same_ids(
+        objects, chunks, report_at, seed):
+    """What a restarted detector does with its spool: every sounding up to the last report
+    in one update of a new Detection told the ids as they stood; and then it goes on."""
+    cloud = survey(PLAN, seabed(26.0, (0.0, 0.01), []), list(objects), seed=seed)
+    parts = np.array_split(cloud.soundings, chunks)
+    k = max(1, int(report_at * chunks))
+    live = Detection(cloud.area, seed=5)
+    for part in parts[:k]:
+        live.add(part)
+        reported = live.update()
+    again = Detection(cloud.area, seed=5)
+    again.restore_ids(live.ids())
+    again.add(np.concatenate(parts[:k]))
+    restored = again.update()
+    assert restored.new_ids == []
+    assert sorted((t.id, key(t)) for t in restored.targets) == sorted(
+        (t.id, key(t)) for t in reported.targets)
+    assert np.array_equal(restored.bathymetry.planes, reported.bathymetry.planes)
+    # and both go on alike: the same soundings next give the same ids, new ones included
+    for part in parts[k:]:
+        live.add(part)
+        again.add(part)
+        a, b = live.update(), again.update()
+        assert sorted((t.id, key(t)) for t in a.targets) == sorted(
+            (t.id, key(t)) for t in b.targets)
+
+
 @examples(8)
 @given(objects=st.lists(st.sampled_from(range(4)), min_size=2, max_size=4, unique=True)
        .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
        chunks=st.integers(3, 12), seed=st.integers(0, 2**16))
+# Found by a fresh-clone run: the box is significant on its first partial view, not on the
+# next (more seabed around it), then again; it must come back with the id it had.
+@example(objects=(BoxTarget(kind="box", center=(30.480212024099508, 30.451183633421202),
+                            size=(13.064857450151763, 8.410039148959886, 1.0),
+                            yaw=155.10843640658462),
+                  CylinderTarget(kind="cylinder", center=(89.36263514728117, 105.0),
+                                 radius=1.6075555264982926, height=1.1132072904239947)),
+         chunks=6, seed=5696)
 def test_a_target_seen_again_keeps_its_id_and_is_never_a_second_one(objects, chunks, seed):
     cloud = survey(PLAN, seabed(26.0, (0.0, 0.01), []), list(objects), seed=seed)
     live = Detection(cloud.area)
