@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast test-soak soak-faults bench lint clean
+.PHONY: install demo test test-fast test-soak test-faults soak-faults bench lint clean
 
 install: $(STAMP)
 
@@ -28,6 +28,10 @@ test-fast: $(STAMP)
 # Long runs on a loaded host (CPU hogs started by the tests themselves); .ci/run runs them.
 test-soak: $(STAMP)
 	$(BIN)/python -m pytest -m soak
+
+# Whole missions with one fault each (issue 13's table), on a real router: .ci/run runs them.
+test-faults: $(STAMP)
+	$(BIN)/python -m pytest -m faults
 
 # Ten small missions back to back, each with one fault at a random moment (bench/soak.py).
 soak-faults: $(STAMP)

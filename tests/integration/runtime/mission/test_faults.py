@@ -40,6 +40,9 @@ from schemas.topics import (
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 from tests.integration.runtime.mission.test_mission import tiny_scenario
 
+# Each is a whole mission or two: a suite of its own (`make test-faults`), run by .ci/run.
+pytestmark = pytest.mark.faults
+
 LAUNCH = yaml.safe_load((REPO / "launch" / "default.yaml").read_text())
 
 
