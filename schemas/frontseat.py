@@ -82,6 +82,9 @@ class FrontseatEvent(Message):
     )
     survey_depth_m: float | None = Field(default=None, description="handover: the survey's depth")
     survey_speed_mps: float | None = Field(default=None, description="handover: survey speed")
+    north_m: float | None = Field(default=None, description="handover: where the vehicle was")
+    east_m: float | None = None
+    heading_rad: float | None = Field(default=None, description="handover: its heading")
     pings: int | None = Field(
         default=None, ge=0, description="survey_done: multibeam pings sent so far, all of them "
         "the survey's (seq 1 to pings)")

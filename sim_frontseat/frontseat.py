@@ -143,7 +143,7 @@ class Frontseat:
             if self.mode is Mode.DIVE and abs(s.depth_m - survey.depth) < DEPTH_REACHED_M:
                 self._enter(Mode.SURVEY, t, "survey depth reached")
             if self.leg >= len(self.legs):
-                self._survey_done(t)
+                self._survey_done(t, s)
                 cmd = Command(s.heading_rad, survey.depth, speed)
         elif self.mode is Mode.HANDOVER:
             cmd = Command(self.hold_heading_rad, survey.depth, speed)
@@ -182,7 +182,7 @@ class Frontseat:
             self.leg += 1
         return Command(heading, depth_m, speed)
 
-    def _survey_done(self, t: float) -> None:
+    def _survey_done(self, t: float, s: VehicleState) -> None:
         fs = self.scenario.frontseat
         self.survey_end_s = t
         self.handover_deadline_s = t + fs.handover_deadline
@@ -192,7 +192,10 @@ class Frontseat:
         self._enter(Mode.HANDOVER, t, "survey done; waiting for the backseat", "handover",
                     deadline_s=self.handover_deadline_s,
                     survey_depth_m=self.scenario.survey.depth,
-                    survey_speed_mps=self.scenario.vehicle.speed)
+                    survey_speed_mps=self.scenario.vehicle.speed,
+                    # where it is, exactly: the backseat's first path starts here at any
+                    # speed, not wherever its latest navigation happens to say
+                    north_m=s.north_m, east_m=s.east_m, heading_rad=s.heading_rad)
 
     def _loiter(self, s: VehicleState) -> Command:
         if self.loiter_center is None:

@@ -163,6 +163,7 @@ class MissionCore:
         self.phase = Phase.DONE if self.state.mission_done else Phase.WAITING
         self.planning: str | None = None  # the subarea whose paths are being planned
         self.tail: Pose | None = None  # where the last path sent to the follower ends
+        self.tail_at_handover: Pose | None = None  # the vehicle, as the handover event says
         self.sent: list[SentPath] = []
         self.last_points: np.ndarray | None = None  # of the last path sent
         self.progress_id: str | None = None
@@ -201,6 +202,10 @@ class MissionCore:
     def on_event(self, ev: FrontseatEvent, now: Now) -> list[Action]:
         if ev.kind == "handover" and self.state.handover_t_s is None:
             self.log.info("handover", t_s=ev.t_s, deadline_s=ev.deadline_s)
+            if ev.north_m is not None and ev.east_m is not None and ev.heading_rad is not None:
+                self.tail_at_handover = Pose(north_m=ev.north_m, east_m=ev.east_m,
+                                             depth_m=self.spec.survey.depth,
+                                             heading_rad=ev.heading_rad % (2 * math.pi))
             self.state.handover_t_s = ev.t_s
             self._save()
             self.phase = Phase.HANDOVER
@@ -361,11 +366,15 @@ class MissionCore:
             # as a fresh mission does.
             self._bathymetry_until = now.wall_s + BATHYMETRY_WAIT_S
         elif self.tail is None:  # the handover's first hold is not sent yet
-            if now.nav is None:
+            if self.tail_at_handover is not None:
+                # From where the frontseat says the vehicle was: the same at any speed.
+                self.tail = self.tail_at_handover
+            elif now.nav is not None:
+                nav = now.nav
+                self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m,
+                                 depth_m=self.spec.survey.depth, heading_rad=nav.heading_rad)
+            else:
                 return
-            nav = now.nav
-            self.tail = Pose(north_m=nav.north_m, east_m=nav.east_m,
-                             depth_m=self.spec.survey.depth, heading_rad=nav.heading_rad)
             self._hold(self.params.first_plan_s * now.compute_speed, now, mode="replace")
             self._waited_from = now.wall_s
         if not state.subareas and state.detection is None:

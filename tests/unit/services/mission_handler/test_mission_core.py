@@ -662,3 +662,19 @@ def test_a_follower_that_lost_its_paths_is_given_the_vehicle_back_from_where_it_
     assert hold.mode == "replace" and np.allclose(hold.path.points[0], (33.0, 44.0, 9.0))
     assert all(s.status == "pending" for s in c.state.subareas)  # planned again
     assert asks(out)  # from the new hold
+
+
+@given(lag_s=st.floats(0.0, 3.0))
+def test_the_first_hold_starts_where_the_handover_says_however_late_the_navigation(lag_s):
+    """At speed K the navigation the handler holds may be K times older than at speed 1:
+    the first path starts where the frontseat says the vehicle was, so every speed flies the
+    same mission."""
+    c = core()
+    ev = FrontseatEvent(t_s=900.0, kind="handover", mode=Mode.HANDOVER, deadline_s=910.0,
+                        north_m=5.0, east_m=7.0, heading_rad=1.0)
+    stale = now(t=900.0, n=5.0 - 1.5 * lag_s * math.cos(1.0),
+                e=7.0 - 1.5 * lag_s * math.sin(1.0), heading=1.0)
+    (hold,) = paths(c.on_event(ev, stale))
+    assert np.allclose(hold.path.points[0], (5.0, 7.0, SPEC.survey.depth))
+    d = hold.path.points[-1] - hold.path.points[0]
+    assert math.atan2(d[1], d[0]) == pytest.approx(1.0)
