@@ -68,20 +68,6 @@ def small_mission(seed: int) -> dict:
     }
 
 
-def members(pgid: int) -> list[int]:
-    out = []
-    for proc in Path("/proc").iterdir():
-        if proc.name.isdigit():
-            try:
-                stat = (proc / "stat").read_text()
-            except OSError:
-                continue
-            fields = stat[stat.rindex(")") + 2:].split()
-            if fields[0] != "Z" and int(fields[2]) == pgid:
-                out.append(int(proc.name))
-    return out
-
-
 async def join(endpoint: str, within_s: float = 30.0) -> Bus:
     path = security.credentials_file(endpoint)
     deadline = time.monotonic() + within_s
@@ -225,7 +211,7 @@ async def main_async(args: argparse.Namespace) -> int:
         cleaned = last.leftovers
         last.release()
         for r in rows:
-            r["left"] = sorted({p for g in r["groups"] for p in members(g)})
+            r["left"] = sorted({p for g in r["groups"] for p in security.group_members(g)})
         secrets = sorted(p.name for p in creds_dir.glob("*.json")) if creds_dir.exists() else []
     print(f"{'seed':>6} {'fault':22s} {'moment':16s} {'result':10s} {'exit':>4} "
           f"{'truthful':8s} {'left':5s} {'wall s':>6}  reason / restarts")

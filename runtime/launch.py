@@ -99,12 +99,13 @@ def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -
 
 @dataclass(frozen=True)
 class Restart:
-    """A service that died and was started again."""
+    """A service that died: started again, or (`restarted` False) left stopped."""
 
     service: str
     wall_s: float  # time.monotonic() of the death
     exit_code: int
     reason: str
+    restarted: bool = True
 
 
 def exit_text(code: int) -> str:
@@ -301,13 +302,17 @@ class Supervisor:
                 child.restarts, delay = 0, spec.restart_delay_s
             if code == EXIT_CONFIG:
                 self.log.error("service_misconfigured", instance=spec.name, exit_code=code)
+                self._died(spec.name, code, "misconfigured")
                 return
             if spec.restart == "never" or (spec.restart == "on-failure" and code == 0):
                 self.log.info("service_exited", instance=spec.name, exit_code=code)
+                if code != 0:
+                    self._died(spec.name, code, "its policy is never to restart")
                 return
             if child.restarts >= spec.max_restarts:
                 self.log.error("service_given_up", instance=spec.name, exit_code=code,
                                restarts=child.restarts)
+                self._died(spec.name, code, f"given up after {child.restarts} restarts")
                 return
             child.restarts += 1
             restart = Restart(spec.name, time.monotonic(), code, exit_text(code))
@@ -318,6 +323,14 @@ class Supervisor:
                              why=restart.reason, in_s=round(delay, 2), restart=child.restarts)
             await asyncio.sleep(delay)
             delay = min(delay * 2, spec.max_restart_delay_s)
+
+    def _died(self, name: str, code: int, why_not: str) -> None:
+        """A death that is not followed by a restart: said all the same."""
+        death = Restart(name, time.monotonic(), code, f"{exit_text(code)}; not restarted: "
+                        f"{why_not}", restarted=False)
+        self.restarts.append(death)
+        if self.on_restart is not None:
+            self.on_restart(death)
 
     async def _run_once(self, child: Child) -> int:
         spec = child.spec

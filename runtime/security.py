@@ -130,22 +130,23 @@ def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
                                 f"tls/{ep.partition('/')[2]} with --tls-cert and --tls-key")
 
 
-def _members(pgid: int) -> list[int]:
-    """The live processes of process group `pgid` that run this project's Python (a service
-    or one of its workers): never a stranger that reused the number."""
+def group_members(pgid: int, environ: bytes | None = None) -> list[int]:
+    """The live processes of process group `pgid`; with `environ`, only those whose
+    environment holds it (zombies are dead: never listed)."""
     found = []
     for proc in Path("/proc").iterdir():
         if not proc.name.isdigit():
             continue
         try:
             stat = (proc / "stat").read_text()
-            cmd = (proc / "cmdline").read_bytes().split(b"\0")
-        except OSError:
+            fields = stat[stat.rindex(")") + 2:].split()
+            if fields[0] == "Z" or int(fields[2]) != pgid:
+                continue
+            if environ is not None and environ not in (proc / "environ").read_bytes():
+                continue
+        except (OSError, ValueError):
             continue
-        fields = stat[stat.rindex(")") + 2:].split()
-        if int(fields[2]) == pgid and any(b"runtime" in a or b"multiprocessing" in a
-                                          for a in cmd):
-            found.append(int(proc.name))
+        found.append(int(proc.name))
     return found
 
 
@@ -182,8 +183,12 @@ class Claim:
             old = json.loads(self._groups_file.read_text())
         except (OSError, ValueError):
             old = []
+        # Only processes started for this endpoint: the launcher hands each service (and so
+        # its workers) a credentials file of this endpoint's. A group number reused since by
+        # anything else is left alone.
+        mark = f"AUV_CREDENTIALS={self.path.with_suffix('')}.".encode()
         for pgid in old if isinstance(old, list) else []:
-            for pid in _members(int(pgid)):
+            for pid in group_members(int(pgid), environ=mark):
                 try:
                     os.kill(pid, signal.SIGKILL)
                     killed.append(pid)

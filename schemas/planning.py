@@ -120,3 +120,5 @@ class PathProgress(Message):
     done: list[str] = Field(default_factory=list, description="ids of paths finished so far")
     holding: bool = Field(
         default=False, description="nothing to fly while in control: the follower circles")
+    epoch: str = Field(default="", max_length=64, description="the follower process's own "
+                       "id: a new one is a restarted follower, which has lost its queue")

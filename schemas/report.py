@@ -85,7 +85,8 @@ class Following(Model):
 
 
 class ServiceRestart(Model):
-    """A service that died during the mission and was started again by the launcher."""
+    """A service that died during the mission: started again by the launcher, or (the reason
+    says "not restarted") left stopped."""
 
     service: str
     t: float | None = Field(description="mission time it was seen dead, s")

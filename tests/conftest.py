@@ -28,8 +28,10 @@ REPO = Path(__file__).resolve().parent.parent
 # the test hundreds of times, and hypothesis takes pytest-timeout's error for one more failure,
 # so a slow test could shrink on for many minutes past its timeout. HYPOTHESIS_PROFILE=shrink
 # (as when debugging one test) shrinks as usual.
-settings.register_profile("suite", phases=[Phase.explicit, Phase.reuse, Phase.generate])
-settings.register_profile("shrink")
+# No deadline either: tests do not time things (a busy host would fail them, not the code).
+settings.register_profile("suite", deadline=None,
+                          phases=[Phase.explicit, Phase.reuse, Phase.generate])
+settings.register_profile("shrink", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 # Credentials files of the routers the tests start go here, not into the user's ~/.auv.
 os.environ.setdefault("AUV_HOME", tempfile.mkdtemp(prefix="auv-test-home-"))

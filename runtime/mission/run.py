@@ -209,7 +209,8 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
             restarts.append(ServiceRestart(service=r.service, t=round(nav.t_s, 1) if nav
                                            else None, reason=r.reason))
             progress.done()
-            out.write(f"  [{r.service}] died ({r.reason}) and is started again\n")
+            out.write(f"  [{r.service}] died ({r.reason})"
+                      f"{' and is started again' if r.restarted else ''}\n")
 
         sup.on_restart = on_restart
         attach = sup.connect[0]

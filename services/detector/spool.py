@@ -64,8 +64,13 @@ class Spool:
             self._fd = -1
 
     def _append(self, kind: bytes, payload: bytes) -> None:
-        os.write(self._fd, _HEAD.pack(kind, len(payload)) + payload
-                 + _CRC.pack(zlib.crc32(payload)))
+        record = memoryview(_HEAD.pack(kind, len(payload)) + payload
+                            + _CRC.pack(zlib.crc32(payload)))
+        while record:  # a short write (a full disk) raises rather than leave a torn record
+            written = os.write(self._fd, record)
+            if written == 0:
+                raise OSError(f"{self.path}: nothing written")
+            record = record[written:]
 
     def ping(self, seq: int, soundings: np.ndarray) -> None:
         rows = np.ascontiguousarray(soundings, dtype=np.float32)

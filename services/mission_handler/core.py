@@ -170,6 +170,7 @@ class MissionCore:
         self.progress_along = 0.0
         self.progress_t_s: float | None = None  # mission time of the follower's last word
         self._sent_t_s: float | None = None  # mission time the last path was sent
+        self._follower_epoch: str | None = None  # the follower's, as last heard
         self.want_control: str | None = None  # why control is to be asked back (None: it is not)
         self._control_asked_t: float | None = None  # mission s of the last request...
         self._control_retry_s = CONTROL_RETRY_S  # ...and the wait before the next
@@ -242,13 +243,11 @@ class MissionCore:
             return self.on_detection(report, now)
         during, label = asked or ("fill", "?")
         if reason.startswith("no_queryable"):
-            absent = self.detector_absent or Absent(since_t=now.t_s, retry_t=now.t_s)
-            self.detector_absent = absent
-            waited = now.t_s - absent.since_t
-            if waited < self.params.service_wait_s:
+            self.detector_absent, waited, retry_in = self._absent(self.detector_absent, now)
+            if retry_in is not None:
                 self.detect_wanted.append((during, label))
                 self.log.warning("detector_absent", label=label, waited_s=round(waited, 1),
-                                 retry_in_s=absent.again(now.t_s))
+                                 retry_in_s=retry_in)
                 return self._advance(now)
             reason = f"no detector for {waited:.0f} s"
         self.detector_absent = None
@@ -273,12 +272,18 @@ class MissionCore:
         return self._advance(now)
 
     def _check_follower(self, pr: PathProgress) -> None:
-        """A follower with nothing to fly, long after paths were sent that it never finished,
-        has lost them (it was restarted): the vehicle is taken back as after a loss of
-        control, from where it is, with a fresh hold and the subareas planned again."""
-        if (self.lost or self.state.mission_done or self.state.handover_t_s is None
-                or pr.path_id is not None or pr.queued or self._sent_t_s is None
-                or pr.t_s < self._sent_t_s + FOLLOWER_FORGOT_S):
+        """A restarted follower has lost its queue: the vehicle is taken back as after a loss
+        of control, from where it is, with a fresh hold and the subareas planned again. It is
+        known by a new epoch in its progress; from a follower that says none, by having
+        nothing to fly long after paths were sent that it never finished."""
+        if pr.epoch:
+            before, self._follower_epoch = self._follower_epoch, pr.epoch
+            if before is None or before == pr.epoch:
+                return
+        elif pr.path_id is not None or pr.queued or self._sent_t_s is None \
+                or pr.t_s < self._sent_t_s + FOLLOWER_FORGOT_S:
+            return
+        if self.lost or self.state.mission_done or self.state.handover_t_s is None:
             return
         missing = [s.path_id for s in self.sent if s.path_id not in self.done_paths]
         if missing:
@@ -316,12 +321,10 @@ class MissionCore:
         self._measured(job, now)
         if reason == "no_queryable":
             # No planner there (restarting, say): ask again with back-off, for a while.
-            absent = job.absent or Absent(since_t=now.t_s, retry_t=now.t_s)
-            job.absent = absent
-            waited = now.t_s - absent.since_t
-            if waited < self.params.service_wait_s:
+            job.absent, waited, retry_in = self._absent(job.absent, now)
+            if retry_in is not None:
                 self.log.warning("planner_absent", label=job.sub.label,
-                                 waited_s=round(waited, 1), retry_in_s=absent.again(now.t_s))
+                                 waited_s=round(waited, 1), retry_in_s=retry_in)
                 return self._advance(now)
             job.reason = (f"planner: not there for {waited:.0f} s of mission time "
                           f"(the limit: {self.params.service_wait_s:g} s)")
@@ -338,6 +341,15 @@ class MissionCore:
         else:
             job.attempt += 1
         return self._advance(now)
+
+    def _absent(self, absent: Absent | None, now: Now) -> tuple[Absent, float, float | None]:
+        """A query found nobody: the absence (since the first), how long it has lasted, and
+        the wait before asking again; None once it has lasted `service_wait_s`."""
+        absent = absent or Absent(since_t=now.t_s, retry_t=now.t_s)
+        waited = now.t_s - absent.since_t
+        if waited >= self.params.service_wait_s:
+            return absent, waited, None
+        return absent, waited, absent.again(now.t_s)
 
     def on_tick(self, now: Now) -> list[Action]:
         """Now and then (the service: ten times a wall second): for what waits on wall time
@@ -398,6 +410,8 @@ class MissionCore:
             if self.job is not None and self.job.asked is not None:
                 self._extend_hold(now)
                 return  # waiting for the planner
+            if self.lost and self.job is not None and self.job.asked is None:
+                self.job = None  # taken back first: planned again from where the vehicle is
             if self.job is not None and self.job.absent is not None \
                     and now.t_s < self.job.absent.retry_t:
                 self._keep_ahead(now)
@@ -639,8 +653,8 @@ class MissionCore:
         the query may take: extend the tail straight on when it is shorter, and when the
         vehicle is on a hold path that runs on far longer, cut it there, so the plan starts
         where the vehicle will be when it comes and not at the far end of the hold."""
-        if self.tail is None:
-            return
+        if self.tail is None or self.lost:
+            return  # lost: the take-back replaces the path from where the vehicle is
         need_s = self.planning_mission_s(now.compute_speed)
         ahead_s = self.queued_ahead_s()
         if ahead_s < need_s:

@@ -48,8 +48,9 @@ class Active:
 
 class PathQueue:
     def __init__(self, params: LosParams, log: Any = None,
-                 hold: HoldParams | None = None) -> None:
+                 hold: HoldParams | None = None, epoch: str = "") -> None:
         self.params = params
+        self.epoch = epoch  # said in every progress: this queue's life, one per process
         self.hold_params = hold or HoldParams()
         self.hold: OwnHold | None = None
         self.holds = 0  # own holds started
@@ -165,4 +166,5 @@ class PathQueue:
             queued=len(self.waiting),
             done=self.done[-DONE_SHOWN:],
             holding=self.hold is not None,
+            epoch=self.epoch,
         )

@@ -9,6 +9,8 @@ own; without control it sends nothing.
 
 from __future__ import annotations
 
+import os
+import time
 from typing import Any
 
 from pydantic import Field
@@ -53,7 +55,8 @@ class PathFollower(Service):
             LosParams(lookahead_m=p.lookahead_m, integral_gain=p.integral_gain,
                       acceptance_m=p.acceptance_m), self.log,
             HoldParams(radius_m=p.hold_radius_m, min_altitude_m=p.min_altitude_m,
-                       max_depth_m=p.max_depth_m))
+                       max_depth_m=p.max_depth_m),
+            epoch=f"{os.getpid()}.{time.monotonic_ns()}")  # a restart is a new queue
         self.nav: NavState | None = None
         self.mode: Mode | None = None
         self.requested = False  # the frontseat's word: control asked for, not yet taken

@@ -87,10 +87,12 @@ def test_the_next_claim_ends_what_a_killed_launcher_left(home: Path):
     endpoint = "tcp/127.0.0.1:9"
     dead = security.Claim(endpoint)
     path = security.create(dead, "auv1", [endpoint], services=["planner", "detector"])
-    ours = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", "runtime"],
-                            start_new_session=True)
-    stranger = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"],
-                                start_new_session=True)
+    sleep = [sys.executable, "-c", "import time; time.sleep(60)"]
+    ours = subprocess.Popen(sleep, start_new_session=True, env={
+        **os.environ, "AUV_CREDENTIALS": str(security.service_file(path, "planner"))})
+    # a stranger, though it runs the same command (another launcher's service, say)
+    stranger = subprocess.Popen(sleep, start_new_session=True, env={
+        **os.environ, "AUV_CREDENTIALS": str(path.with_name("127.0.0.1_99.svc-planner.json"))})
     try:
         dead.note_group(ours.pid)
         dead.note_group(stranger.pid)  # a number reused by someone else's process

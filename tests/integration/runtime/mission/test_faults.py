@@ -46,22 +46,6 @@ pytestmark = pytest.mark.faults
 LAUNCH = yaml.safe_load((REPO / "launch" / "default.yaml").read_text())
 
 
-def group_members(pgid: int) -> list[int]:
-    """Live processes of a process group (zombies are dead)."""
-    found = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            stat = (proc / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2:].split()
-        if fields[0] != "Z" and int(fields[2]) == pgid:
-            found.append(int(proc.name))
-    return found
-
-
 def alive(pid: int) -> bool:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
@@ -108,6 +92,11 @@ class Run:
     async def finish(self, timeout_s: float = 240.0) -> tuple[int, str, MissionReport]:
         """Wait for the run to end, hearing its services meanwhile; its exit, its output and
         its report."""
+        code, out = await self.end(timeout_s)
+        return code, out, MissionReport.model_validate_json(self.report_file.read_text())
+
+    async def end(self, timeout_s: float = 240.0) -> tuple[int, str]:
+        """Wait for the run to end, hearing its services meanwhile; its exit and output."""
         assert self.bus is not None
         reading = asyncio.create_task(asyncio.to_thread(self.proc.communicate,
                                                         timeout=timeout_s))
@@ -119,8 +108,7 @@ class Run:
         self.bus = None
         out, _ = await reading
         print(out[-5000:])
-        return self.proc.returncode, out, MissionReport.model_validate_json(
-            self.report_file.read_text())
+        return self.proc.returncode, out
 
     def leftovers(self) -> list[int]:
         """Any process of the run still alive: its services (by pid) and whatever is in
@@ -130,7 +118,7 @@ class Run:
             for pid in pids:
                 if alive(pid):
                     left.add(pid)
-                left.update(group_members(pid))
+                left.update(security.group_members(pid))
         return sorted(left)
 
 
@@ -338,11 +326,13 @@ async def test_auv_run_killed_leaves_nothing_once_the_next_run_on_its_endpoint_s
     async with auv_run(tmp_path / "a", scenario=path) as first:
         assert first.bus is not None
         await first.pid_of("frontseat")
-        await first.pid_of("detector")
+        stuck = await first.pid_of("detector")
         creds = security.credentials_file(first.endpoint)
         files = security.secret_files(creds)
         secrets_before = [f.read_text() for f in files]
         assert len(files) >= 7  # operator, monitor, users, and one per service and run
+        # A service that cannot see its launcher go (stopped), so only a cleanup ends it.
+        os.kill(stuck, signal.SIGSTOP)
         os.kill(first.proc.pid, signal.SIGKILL)  # the launcher alone, without a word
         first.proc.wait()
         await first.bus.close()
@@ -363,6 +353,8 @@ async def test_auv_run_killed_leaves_nothing_once_the_next_run_on_its_endpoint_s
         assert second.returncode == 0
         left = first.leftovers()
     assert left == [], left
+    assert not alive(stuck)
+    assert "a launcher on this endpoint was killed: ended" in out
     home = Path(os.environ["AUV_HOME"])
     files = [f for f in home.rglob("*") if f.is_file()]  # noqa: ASYNC240 - the run is over
     everything = "".join(f.read_text(errors="replace") for f in files)
@@ -380,7 +372,7 @@ async def test_two_runs_at_once_with_the_default_output_folder_do_not_mix_files(
     async with auv_run(tmp_path / "a", scenario=path, cwd=tmp_path, report=False) as a, \
             auv_run(tmp_path / "b", scenario=path, cwd=tmp_path, report=False) as b:
         (code_a, out_a), (code_b, out_b) = await asyncio.gather(
-            finish_plain(a), finish_plain(b))
+            a.end(), b.end())
     assert code_a == 0 and code_b == 0, (out_a[-2000:], out_b[-2000:])
     runs = sorted((tmp_path / "out" / "runs").iterdir())
     assert len(runs) == 2
@@ -400,19 +392,6 @@ async def test_two_runs_at_once_with_the_default_output_folder_do_not_mix_files(
         assert str(mine) in text and str(other) not in text
 
 
-async def finish_plain(run: Run) -> tuple[int, str]:
-    """As Run.finish, for a run without a report."""
-    assert run.bus is not None
-    reading = asyncio.create_task(asyncio.to_thread(run.proc.communicate, timeout=240))
-    while not reading.done():
-        run.heard()
-        await asyncio.sleep(0.2)
-    await run.bus.close()
-    run.bus = None
-    out, _ = await reading
-    return run.proc.returncode, out
-
-
 @pytest.mark.timeout(300)
 async def test_without_a_planner_the_report_is_partial_and_auv_run_exits_non_zero(
         tmp_path: Path):
@@ -422,9 +401,11 @@ async def test_without_a_planner_the_report_is_partial_and_auv_run_exits_non_zer
     async with auv_run(tmp_path, launch=launch) as run:
         code, out, report = await run.finish()
     assert report.result == "partial", report.reason
-    assert code != 0
-    assert "not flown" in report.reason
-    assert "not there for" in out or "skipped" in report.reason
+    assert code != 0 and "mission tiny: partial" in out
+    assert "2 of 2 subareas not flown (2 skipped)" in report.reason
+    checkpoint = json.loads((Path(report.run_dir) / "tiny.checkpoint.json").read_text())
+    reasons = [s["reason"] for s in checkpoint["subareas"]]
+    assert len(reasons) == 2 and all(r.startswith("planner: not there for") for r in reasons)
 
 
 @pytest.mark.timeout(240)

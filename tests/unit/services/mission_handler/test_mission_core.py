@@ -678,3 +678,31 @@ def test_the_first_hold_starts_where_the_handover_says_however_late_the_navigati
     assert np.allclose(hold.path.points[0], (5.0, 7.0, SPEC.survey.depth))
     d = hold.path.points[-1] - hold.path.points[0]
     assert math.atan2(d[1], d[0]) == pytest.approx(1.0)
+
+
+def test_control_lost_while_the_planner_is_away_is_taken_back_at_once():
+    c, req = planning()
+    c.on_plan_failed(req.request_id, "no_queryable", "nothing serves", now(t=900.0))
+    out = c.on_event(event("setpoint_timeout", t=900.2, mode=Mode.LOITER),
+                     now(t=900.2, mode=Mode.LOITER, n=40.0, e=50.0))
+    hold = paths(out)[0]  # not after the planner's back-off: now, from the vehicle
+    assert hold.mode == "replace" and np.allclose(hold.path.points[0][:2], (40.0, 50.0))
+    assert [m.kind for m in commands(heard(c, hold.path.path_id, 900.4))] == ["request_control"]
+
+
+def test_a_restarted_follower_is_known_by_its_new_epoch_at_once():
+    c, req = planning()
+    sent = fly_all(c, req, t=910.0)
+    assert sent
+
+    def said(epoch: str, t: float, path_id: str | None) -> list:
+        return c.on_progress(PathProgress(t_s=t, path_id=path_id, along_m=1.0, length_m=50.0,
+                                          cross_track_m=0.0, queued=0, epoch=epoch),
+                             now(t=t, n=33.0, e=44.0, depth=9.0))
+
+    assert paths(said("1.5", 910.5, sent[0].path.path_id)) == []
+    assert paths(said("1.5", 911.0, None)) == []  # the same one, idle a moment: nothing
+    assert not c.lost
+    out = said("2.9", 911.2, None)  # a new process: at once, not after a wait
+    hold = paths(out)[0]
+    assert hold.mode == "replace" and np.allclose(hold.path.points[0], (33.0, 44.0, 9.0))
