@@ -106,7 +106,6 @@ class Detector(Service):
         self.buffer = PingBuffer(spec.multibeam.max_range, self.params.max_soundings)
         self.found: dict[int, tuple[float, str]] = {}  # target id: (t_s, during) first found
         self.reports = 0
-        self.seen: set[int] = set()  # ping numbers kept: the bus's history may repeat some
         self.surveyed = asyncio.Event()
         self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
         self.lock = asyncio.Lock()  # one feed at a time, in order
@@ -149,7 +148,6 @@ class Detector(Service):
             if kind == "P":
                 seq, rows = rec
                 self.buffer.keep(seq, rows)
-                self.seen.add(seq)
             elif kind == "F":
                 since.append(self.buffer.take(rec["up_to"]))
             else:
@@ -181,13 +179,9 @@ class Detector(Service):
         return await self.pool.run(_feed, batch, report)
 
     def _on_ping(self, ping: MultibeamPing) -> None:
-        if ping.seq in self.seen:
-            return  # already kept (a restart hears the recent pings again)
         taken = self.buffer.add(ping)
-        if taken.kept:
-            self.seen.add(ping.seq)
-            if self.spool is not None:
-                self.spool.ping(ping.seq, ping.soundings)
+        if taken.kept and self.spool is not None:
+            self.spool.ping(ping.seq, ping.soundings)
         self.arrived.set()
         if taken.implausible is not None:
             self.log.warning("ping_refused", seq=ping.seq, reason=taken.implausible)

@@ -1,6 +1,7 @@
 """The pings the detector takes, until a worker takes them: kept as they come (a reference
-each, no copies), checked for plausibility, up to a limit, and handed over in ping order up
-to a given ping (the survey's last) or all of them.
+each, no copies), checked for plausibility, each ping number once (a restarted detector hears
+the newest pings again from the bus's history), up to a limit, and handed over in ping order
+up to a given ping (the survey's last) or all of them.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class Taken:
 
     kept: bool
     implausible: str | None = None
+    again: bool = False  # a ping already kept, heard again (the bus's history after a restart)
 
 
 class PingBuffer:
@@ -44,6 +46,7 @@ class PingBuffer:
         self.pings = 0  # pings kept in all
         self.refused = 0
         self.last_seq = 0  # the highest ping number seen, kept or not
+        self.kept_seqs: set[int] = set()
 
     def add(self, ping: MultibeamPing) -> Taken:
         self.last_seq = max(self.last_seq, ping.seq)
@@ -51,6 +54,8 @@ class PingBuffer:
         if why is not None:
             self.refused += 1
             return Taken(False, why)
+        if ping.seq in self.kept_seqs:
+            return Taken(False, again=True)
         if self.count + len(ping.soundings) > self.max_soundings:
             self.refused += 1
             return Taken(False)
@@ -60,6 +65,7 @@ class PingBuffer:
     def keep(self, seq: int, soundings: np.ndarray) -> None:
         """Keep a ping's soundings as they are (one taken before, as from a spool)."""
         self.last_seq = max(self.last_seq, seq)
+        self.kept_seqs.add(seq)
         self.waiting.append((seq, soundings))
         self.count += len(soundings)
         self.pings += 1
