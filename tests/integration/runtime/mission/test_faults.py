@@ -164,6 +164,21 @@ async def wait_event(events, kind: str, timeout_s: float = 120.0):
     return ev
 
 
+async def kill_at(tmp: Path, service: str, kind: str, scenario: Path | None = None
+                  ) -> tuple[int, str, MissionReport, Run]:
+    """`auv run` with `service` killed (SIGKILL) at the first frontseat event `kind`; its
+    exit, output and report once it ended, and the run, checked to have left no process."""
+    async with auv_run(tmp, scenario=scenario) as run:
+        assert run.bus is not None
+        events = run.bus.subscribe(FRONTSEAT_EVENT)
+        pid = await run.pid_of(service)
+        await wait_event(events, kind)
+        os.kill(pid, signal.SIGKILL)
+        code, out, report = await run.finish()
+        assert run.leftovers() == [], "processes left after auv run ended"
+    return code, out, report, run
+
+
 def control_changes(report: MissionReport) -> int:
     """Mode changes between BACKSEAT and LOITER after the handover."""
     modes = [e.mode for e in report.timeline if e.mode in (Mode.BACKSEAT, Mode.LOITER)]
@@ -173,14 +188,7 @@ def control_changes(report: MissionReport) -> int:
 @pytest.mark.timeout(300)
 async def test_a_planner_killed_at_the_handover_is_restarted_and_every_subarea_is_flown(
         tmp_path: Path):
-    async with auv_run(tmp_path) as run:
-        assert run.bus is not None
-        events = run.bus.subscribe(FRONTSEAT_EVENT)
-        planner = await run.pid_of("planner")
-        await wait_event(events, "handover")
-        os.kill(planner, signal.SIGKILL)
-        code, out, report = await run.finish()
-        assert run.leftovers() == [], "processes left after auv run ended"
+    code, out, report, run = await kill_at(tmp_path, "planner", "handover")
     assert report.result == "completed", report.reason
     assert code == 0
     assert [r.service for r in report.restarts] == ["planner"]
@@ -195,14 +203,7 @@ async def test_a_planner_killed_at_the_handover_is_restarted_and_every_subarea_i
 async def test_a_detector_killed_at_the_survey_end_is_restarted_and_the_target_inspected(
         tmp_path: Path):
     path, scenario = tiny_scenario(tmp_path)
-    async with auv_run(tmp_path, scenario=path) as run:
-        assert run.bus is not None
-        events = run.bus.subscribe(FRONTSEAT_EVENT)
-        detector = await run.pid_of("detector")
-        await wait_event(events, "survey_done")
-        os.kill(detector, signal.SIGKILL)
-        code, _, report = await run.finish()
-        assert run.leftovers() == []
+    code, _, report, _ = await kill_at(tmp_path, "detector", "survey_done", scenario=path)
     assert report.result == "completed", report.reason
     assert code == 0
     assert [r.service for r in report.restarts] == ["detector"]
@@ -410,14 +411,7 @@ async def test_without_a_planner_the_report_is_partial_and_auv_run_exits_non_zer
 
 @pytest.mark.timeout(240)
 async def test_a_killed_frontseat_fails_the_mission_and_says_so(tmp_path: Path):
-    async with auv_run(tmp_path) as run:
-        assert run.bus is not None
-        events = run.bus.subscribe(FRONTSEAT_EVENT)
-        frontseat = await run.pid_of("frontseat")
-        await wait_event(events, "handover")
-        os.kill(frontseat, signal.SIGKILL)
-        code, out, report = await run.finish()
-        assert run.leftovers() == []
+    code, out, report, _ = await kill_at(tmp_path, "frontseat", "handover")
     assert report.result == "failed"
     assert code != 0
     assert "the frontseat, the vehicle's own process, died" in out
@@ -428,14 +422,7 @@ async def test_a_killed_frontseat_fails_the_mission_and_says_so(tmp_path: Path):
 @pytest.mark.timeout(300)
 async def test_a_follower_killed_at_the_survey_end_is_restarted_and_given_its_paths_again(
         tmp_path: Path):
-    async with auv_run(tmp_path) as run:
-        assert run.bus is not None
-        events = run.bus.subscribe(FRONTSEAT_EVENT)
-        follower = await run.pid_of("follower")
-        await wait_event(events, "survey_done")
-        os.kill(follower, signal.SIGKILL)
-        code, _, report = await run.finish()
-        assert run.leftovers() == []
+    code, _, report, _ = await kill_at(tmp_path, "follower", "survey_done")
     assert report.result == "completed", report.reason
     assert code == 0
     assert [r.service for r in report.restarts] == ["follower"]
