@@ -18,8 +18,10 @@ demo: $(STAMP)
 	$(BIN)/auv run --report out/report.json --plot out/map.png
 	@echo "report: out/report.json   map: out/map.png"
 
+# Two test processes: a whole mission spends half its wall time waiting on the bus's hops, so
+# a second process fills the other core (each test has its own ports and files).
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist worksteal
 
 # The unit tests alone: every pure piece, no bus, no process.
 test-fast: $(STAMP)

@@ -254,15 +254,15 @@ class SimFrontseat(Service):
                                   speed=clock.speed)
                 clock.rebase(sim.t + sim.dt_s)
             self.inputs.apply(sim)
-            step = sim.step()
-            nav.put(step.nav)
+            step = sim.step(ping=False)
+            nav.put(step.nav)  # first: the backseat answers it while the ping is cast
             self.record.add(step.nav, row=sim.steps % LOG_EVERY_STEPS == 0
                             or sim.mode is Mode.ENDED)
             if step.events or time.monotonic() >= next_record:  # on each event, and now and then
                 self._write_record()
                 next_record = time.monotonic() + RECORD_EVERY_WALL_S
-            if step.ping is not None:
-                pings.put(step.ping)
+            if step.ping_due:
+                pings.put(sim.sound())
             for ev in step.events:
                 if ev.kind == "survey_done" and p_compute:
                     self.computing.on_state(ComputeState(

@@ -30,6 +30,7 @@ class Step:
     nav: NavState
     ping: MultibeamPing | None = None
     events: list[FrontseatEvent] = field(default_factory=list)
+    ping_due: bool = False  # a ping belongs to this step (in `ping`, or from `sound()`)
 
 
 def _in_windows(t: float, windows: list[tuple[float, float]]) -> bool:
@@ -74,7 +75,10 @@ class Simulation:
             surge_mps=s.surge_mps, depth_rate_mps=s.depth_rate_mps, yaw_rate_rps=s.yaw_rate_rps,
         )
 
-    def step(self) -> Step:
+    def step(self, ping: bool = True) -> Step:
+        """Advance one `dt`. A ping due now is cast here, or with `ping=False` left to
+        `sound()`: the navigation can then go out first, and the backseat answer it while the
+        rays are cast."""
         t = self.t
         cmd = self.frontseat.control(t, self.vehicle.state)
         self.vehicle.step(cmd, self.dt_s)
@@ -83,7 +87,10 @@ class Simulation:
         if self.t >= self._next_ping_s - 1e-9:
             self._next_ping_s += self._ping_period_s
             if self._sonar_on():
-                out.ping = self._ping()
+                self.pings += 1
+                out.ping_due = True
+                if ping:
+                    out.ping = self.sound()
         # The step's ping goes out before its events, so it is still the survey's.
         out.events = [ev.model_copy(update={"pings": self.pings}) if ev.kind == "survey_done"
                       else ev for ev in out.events]
@@ -94,10 +101,10 @@ class Simulation:
                 and self.vehicle.state.depth_m >= SONAR_MIN_DEPTH_M
                 and not _in_windows(self.t, self.scenario.survey.sonar_off))
 
-    def _ping(self) -> MultibeamPing:
+    def sound(self) -> MultibeamPing:
+        """The ping of the step just taken (`Step.ping_due`), from where the vehicle is."""
         s = self.vehicle.state
         pts = self.multibeam.ping(s.north_m, s.east_m, s.depth_m, s.heading_rad)
-        self.pings += 1
         return MultibeamPing(t_s=self.t, seq=self.pings, north_m=s.north_m, east_m=s.east_m,
                              depth_m=s.depth_m, heading_rad=s.heading_rad,
                              beams=self.scenario.multibeam.beams,

@@ -18,9 +18,10 @@ from schemas.scenario import BoxTarget, CylinderTarget, Scenario
 ROUGHNESS_CELL_M = 2.0  # correlation length of the small-scale noise
 ROUGHNESS_MARGIN_M = 400.0  # beyond the survey area, the noise field goes on this far
 EMBED_M = 0.5  # targets sink this far into the seabed, so no ray slips under them
-MARCH_STEP_M = 1.5  # first pass along a ray; a root is then refined by bisection
+MARCH_STEP_M = 1.5  # first pass along a ray; a root is then refined in SECTIONS rounds
 MARCH_CHUNK = 12  # steps marched at once before looking which rays are done
-BISECTIONS = 12  # a bracket of a few metres down to under a millimetre
+SECTION_POINTS = 15  # each round cuts the bracket into 16: two rounds take 1.5 m to 6 mm,
+SECTIONS = 2  # and the straight line between the ends then comes within a fraction of a mm
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,7 @@ class World:
 
     def _cast_seabed(self, origin: np.ndarray, d: np.ndarray, max_range_m: float) -> np.ndarray:
         # March all rays at once over the smooth seabed raised by the noise bound (the rough
-        # seabed never reaches above it), then bisect on the rough seabed. Nothing is hit above
+        # seabed never reaches above it), then refine on the rough seabed. Nothing is hit above
         # the shallowest seabed, so each ray starts there; the march goes on in chunks only for
         # the rays that have not hit yet.
         dz = np.maximum(d[:, 2], 1e-3)
@@ -162,23 +163,52 @@ class World:
             return t
         dd = d[idx]
         a = lo[idx]
-        # The rough surface lies at most two noise bounds below the lifted one; step on from
-        # the lifted crossing until every ray is under the rough seabed, then bisect.
-        b = a + MARCH_STEP_M
+        # The rough surface lies at most two noise bounds below the lifted one: from the
+        # lifted crossing on, look at MARCH_STEP_M of ray at a time, in SECTION_POINTS pieces
+        # (a grazing ray may dip into a bump and out again within one step), until each ray's
+        # first piece end in the seabed brackets its first touch.
+        pieces = np.arange(SECTION_POINTS + 2) / (SECTION_POINTS + 1)  # both ends included
+        fa, b, fb = np.empty(len(idx)), np.empty(len(idx)), np.empty(len(idx))
+        open_ = np.arange(len(idx))
         for _ in range(200):
-            q = origin[None, :] + b[:, None] * dd
-            water = self.seabed_depth(q[:, 0], q[:, 1]) - q[:, 2] > 0.0
-            if not water.any():
+            s = a[open_, None] + MARCH_STEP_M * pieces
+            f = self._water_above(origin, dd[open_], s)
+            dry = f[:, 1:] <= 0.0  # its start is in water: above the lifted seabed, or looked at
+            got = dry.any(axis=1)
+            k = np.argmax(dry, axis=1)[got] + 1
+            done, s, f = open_[got], s[got], f[got]
+            rows = np.arange(len(done))
+            a[done], fa[done] = s[rows, k - 1], f[rows, k - 1]
+            b[done], fb[done] = s[rows, k], f[rows, k]
+            open_ = open_[~got]
+            if open_.size == 0:
                 break
-            b = np.where(water, b + MARCH_STEP_M, b)
-        for _ in range(BISECTIONS):
-            mid = 0.5 * (a + b)
-            q = origin[None, :] + mid[:, None] * dd
-            water = self.seabed_depth(q[:, 0], q[:, 1]) - q[:, 2] > 0.0
-            a = np.where(water, mid, a)
-            b = np.where(water, b, mid)
-        t[idx] = 0.5 * (a + b)
+            a[open_] += MARCH_STEP_M
+        t[idx] = self._first_crossing(origin, dd, a, b, fa, fb)
+        t[idx[open_]] = np.inf  # never under the seabed after all (cannot happen: its bound)
         return t
+
+    def _water_above(self, origin: np.ndarray, d: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Height (m) of the rough seabed below the points at distances `s` along rays `d`
+        (rays on the first axis); negative under it."""
+        q = origin + s[..., None] * (d if s.ndim == 1 else d[:, None, :])
+        return self.seabed_depth(q[..., 0], q[..., 1]) - q[..., 2]
+
+    def _first_crossing(self, origin: np.ndarray, d: np.ndarray, a: np.ndarray,
+                        b: np.ndarray, fa: np.ndarray, fb: np.ndarray) -> np.ndarray:
+        """Distance along each ray where it enters the rough seabed, between `a` (in water,
+        `fa` above the seabed) and `b` (in it, `fb`): the bracket is cut into many pieces at
+        once (numpy's cost is per call, not per point), then the last piece is taken as
+        straight."""
+        inner = np.arange(1, SECTION_POINTS + 1) / (SECTION_POINTS + 1)
+        rows = np.arange(len(a))
+        for _ in range(SECTIONS - 1):  # the march above was the first round
+            s = np.column_stack([a, a[:, None] + (b - a)[:, None] * inner, b])
+            f = np.column_stack([fa, self._water_above(origin, d, s[:, 1:-1]), fb])
+            k = np.argmax(f[:, 1:] <= 0.0, axis=1) + 1  # the first piece end in the seabed
+            a, fa = s[rows, k - 1], f[rows, k - 1]
+            b, fb = s[rows, k], f[rows, k]
+        return a + (b - a) * np.clip(fa / np.maximum(fa - fb, 1e-12), 0.0, 1.0)
 
 
 def _ray_box(o: np.ndarray, d: np.ndarray, b: OrientedBox) -> np.ndarray:

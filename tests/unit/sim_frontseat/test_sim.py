@@ -90,6 +90,32 @@ def test_rays_hit_a_cylinder_and_the_rough_seabed_is_seeded():
     assert np.array_equal(World(sc).roughness(grid, grid), world.roughness(grid, grid))
 
 
+@settings(max_examples=40, deadline=None)
+@given(roughness=st.floats(0.0, 0.3), hill=st.floats(0.0, 15.0), depth=st.floats(1.0, 30.0),
+       north=st.floats(-150, 150), east=st.floats(-150, 150),
+       heading=st.floats(0, 2 * math.pi), seed=st.integers(0, 10_000))
+def test_each_beam_returns_its_first_touch_of_a_rough_hilly_seabed(
+        roughness, hill, depth, north, east, heading, seed):
+    sc = scenario(seed=seed, seabed={"roughness": roughness, "slope": [0.02, -0.01],
+                                     "hills": [{"center": [30, -20], "height": hill,
+                                                "sigma": 25}]},
+                  multibeam={"max_range": 150.0})
+    world = World(sc)
+    mb = MultibeamSonar(sc.multibeam, world, seed=1)
+    origin = np.array([north, east, depth])
+    d = mb.directions(heading)
+    r = world.cast(origin, d, sc.multibeam.max_range)
+    hit = np.isfinite(r)
+    assert hit.sum() >= len(d) // 2  # the fan looks down: most beams reach 150 m of seabed
+    pts = origin + r[hit, None] * d[hit]
+    # On the seabed to a millimetre,
+    assert np.abs(world.seabed_depth(pts[:, 0], pts[:, 1]) - pts[:, 2]).max() < 1e-3
+    # and the water column above each return is water all the way (the first touch).
+    along = np.linspace(0.0, 1.0, 400)[None, :, None] * (r[hit, None, None] - 0.01)
+    before = origin + along * d[hit, None, :]
+    assert (world.seabed_depth(before[..., 0], before[..., 1]) > before[..., 2]).all()
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     commands=st.lists(

@@ -180,7 +180,7 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
                     # let it plan and start flying, then kill it hard
                     while (await status.next(timeout_s=30)).subareas_total == 0:
                         pass
-                    pid = _pid_of("services.mission_handler", "mission")
+                    pid = _child_service(run.proc.pid, "mission")
                     os.kill(pid, signal.SIGKILL)
                     killed = True
                 if ev.mode is Mode.ENDED:
@@ -199,15 +199,18 @@ async def test_the_whole_system_live_and_a_killed_mission_handler_carries_on(tmp
     assert '"event":"resuming"' in log
 
 
-def _pid_of(*words: str) -> int:
-    """The pid of the running `auv service` process whose command line has these words."""
+def _child_service(parent: int, name: str) -> int:
+    """The pid of service `name` started by the launcher `parent` (another test's launcher,
+    on another port, has its own)."""
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
             continue
         try:
+            stat = (entry / "stat").read_text()
             cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
         except OSError:
             continue
-        if "runtime service" in cmd and any(w in cmd for w in words) and "--name mission" in cmd:
+        ppid = int(stat[stat.rindex(")") + 2:].split()[1])
+        if ppid == parent and "runtime service" in cmd and f"--name {name} " in cmd:
             return int(entry.name)
-    raise AssertionError("the mission handler's process was not found")
+    raise AssertionError(f"no {name} service under launcher {parent}")
