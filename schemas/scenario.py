@@ -17,6 +17,8 @@ from schemas.base import Model
 from schemas.geometry import as_polygon, covers, problem, sample_inside
 
 NorthEast = tuple[float, float]
+LatLon = tuple[Annotated[float, Field(ge=-90.0, le=90.0)],
+               Annotated[float, Field(ge=-180.0, le=180.0)]]
 
 DEFAULT_AREA: list[NorthEast] = [(0.0, 0.0), (0.0, 400.0), (300.0, 400.0), (300.0, 0.0)]
 
@@ -137,6 +139,9 @@ class Scenario(Model):
     name: str = "paper-wreck"
     seed: int = 7
     start: NorthEast = Field((-30.0, 0.0), description="[north, east] where the vehicle dives")
+    origin: LatLon | None = Field(
+        None, description="[lat, lon] degrees (WGS84) of north = east = 0, for frontseats and "
+        "maps that speak geodetic positions; none: the frontseat's own start")
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     seabed: Seabed = Field(default_factory=Seabed)
     targets: list[Target] = Field(default_factory=list)

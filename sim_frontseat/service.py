@@ -17,20 +17,17 @@ import math
 import time
 from typing import Any
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from runtime.clock import SPEED_MAX, MasterClock
 from runtime.compute import ComputeWatch
 from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
-from schemas.base import Model
 from schemas.compute import ComputeState
-from schemas.files import FileError, load_yaml
 from schemas.frontseat import Mode
 from schemas.mission import MissionSetup
 from schemas.nav import Setpoint
-from schemas.scenario import Scenario
 from schemas.topics import (
     CLOCK,
     COMPUTE,
@@ -44,6 +41,7 @@ from schemas.topics import (
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
 from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.params import ScenarioParams
 from sim_frontseat.record import FlightRecord
 from sim_frontseat.simulation import Simulation
 
@@ -59,9 +57,7 @@ HANDOVER_COMPUTE_S = 0.5
 RECORD_EVERY_WALL_S = 2.0  # the flight record on disk is at most this old if the process dies
 
 
-class FrontseatParams(Model):
-    scenario_file: str | None = Field(None, description="scenario YAML (design 4.2)")
-    scenario: Scenario | None = Field(None, description="the scenario itself, instead")
+class FrontseatParams(ScenarioParams):
     speed: float = Field(50.0, gt=0, description="the most mission time may run, in mission "
                          "seconds per wall second; 1 is real time")
     compute_factor: float | None = Field(
@@ -83,17 +79,6 @@ class FrontseatParams(Model):
     wait_for: list[str] = Field(
         default_factory=list, description="services to wait for on the surface before diving")
     wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
-
-    @model_validator(mode="after")
-    def _one_scenario(self) -> FrontseatParams:
-        if (self.scenario is None) == (self.scenario_file is None):
-            raise ValueError("give exactly one of scenario_file and scenario")
-        if self.scenario is None:
-            try:
-                self.scenario = load_yaml(Scenario, self.scenario_file)
-            except FileError as exc:
-                raise ValueError(str(exc)) from None
-        return self
 
 
 class SimFrontseat(Service):

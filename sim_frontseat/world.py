@@ -222,11 +222,12 @@ def _ray_box(o: np.ndarray, d: np.ndarray, b: OrientedBox) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # near-parallel rays
         t1 = (lo - o_local) / d_local
         t2 = (hi - o_local) / d_local
-    # A ray parallel to a slab is inside it for all t, or never.
+    # A ray parallel to a slab is inside it for all t (no bound from that axis), or never
+    # (both bounds at infinity, so the near one exceeds any far one).
     parallel = d_local == 0
     inside = (o_local >= lo) & (o_local <= hi)
     t1 = np.where(parallel, np.where(inside, -np.inf, np.inf), t1)
-    t2 = np.where(parallel, np.where(inside, np.inf, -np.inf), t2)
+    t2 = np.where(parallel, np.inf, t2)
     t_near = np.minimum(t1, t2).max(axis=1)
     t_far = np.maximum(t1, t2).min(axis=1)
     ok = (t_near <= t_far) & (t_far >= 0)

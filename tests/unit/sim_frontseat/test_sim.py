@@ -75,6 +75,22 @@ def test_rays_hit_a_box_top(yaw, height, length, width):
     assert float(world.depth_below(0.0, 0.0)) == pytest.approx(40.0 - height)
 
 
+@settings(max_examples=40, deadline=None)
+@given(yaw=st.sampled_from([0.0, 90.0, 180.0]), heading=st.sampled_from([0.0, 90.0, 180.0, 270.0]),
+       away=st.floats(8.0, 200.0), side=st.sampled_from([-1.0, 1.0]))
+def test_a_fan_beside_a_box_squarely_aligned_with_it_sees_only_seabed(yaw, heading, away, side):
+    # Beams exactly parallel to a box face: the slab test's corner case.
+    sc = scenario(targets=[{"kind": "box", "center": [0, 0], "size": [10.0, 6.0, 3.0],
+                            "yaw": yaw}])
+    world = World(sc)
+    h = math.radians(heading)
+    # `away` metres along the heading from the box's centre: the fan's plane misses the box.
+    n, e = side * away * math.cos(h), side * away * math.sin(h)
+    pts = MultibeamSonar(sc.multibeam, world, seed=1).ping(n, e, 10.0, h)
+    assert len(pts) > 0
+    assert np.allclose(pts[:, 2], 40.0, atol=1e-3)  # the seabed; never the box's top at 37
+
+
 def test_rays_hit_a_cylinder_and_the_rough_seabed_is_seeded():
     sc = scenario(seabed={"roughness": 0.1},
                   targets=[{"kind": "cylinder", "center": [0, 0], "radius": 2, "height": 3}])
