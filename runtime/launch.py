@@ -402,11 +402,12 @@ class Supervisor:
 
     # -- stopping --------------------------------------------------------------------------
 
-    async def _terminate(self, child: Child) -> None:
-        """SIGINT, wait; SIGTERM, wait; SIGKILL. To the child's whole process group."""
+    async def _terminate(self, child: Child) -> int | None:
+        """SIGINT, wait; SIGTERM, wait; SIGKILL. To the child's whole process group. Its exit
+        status, from the process itself (asyncio's `returncode` may come a moment later)."""
         proc = child.proc
         if proc is None or proc.returncode is not None:
-            return
+            return None if proc is None else proc.returncode
         steps = ((signal.SIGINT, child.spec.stop_timeout_s), (signal.SIGTERM, TERM_GRACE_S),
                  (signal.SIGKILL, None))
         for sig, wait_s in steps:
@@ -417,9 +418,10 @@ class Supervisor:
             if await wait_exit(proc, wait_s) is not None:
                 break
             self.log.warning("service_stop_slow", instance=child.spec.name, signal=sig.name)
-        await wait_exit(proc)
+        code = await wait_exit(proc)
         # Anything it started and left in its group goes too.
         kill_group(proc.pid)
+        return code
 
     async def stop_all(self) -> None:
         """Stop every service, last started first; each one fully before the next."""
@@ -431,9 +433,8 @@ class Supervisor:
         for child in reversed(self.children):
             if child.running:
                 self.log.info("service_stopping", instance=child.spec.name, pid=child.proc.pid)
-                await self._terminate(child)
-                self.log.info("service_ended", instance=child.spec.name,
-                              exit_code=child.proc.returncode)
+                code = await self._terminate(child)
+                self.log.info("service_ended", instance=child.spec.name, exit_code=code)
 
 
 class _Stopped(Exception):

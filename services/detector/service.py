@@ -106,6 +106,10 @@ class Detector(Service):
         self.buffer = PingBuffer(spec.multibeam.max_range, self.params.max_soundings)
         self.found: dict[int, tuple[float, str]] = {}  # target id: (t_s, during) first found
         self.reports = 0
+        # The newest mission time the data itself told (a ping kept, the survey's end): a
+        # report is never stamped before it, though this process's clock, extrapolated
+        # between the frontseat's ticks, may lag on a busy host.
+        self.heard_t_s = 0.0
         self.surveyed = asyncio.Event()
         self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
         self.lock = asyncio.Lock()  # one feed at a time, in order
@@ -180,8 +184,10 @@ class Detector(Service):
 
     def _on_ping(self, ping: MultibeamPing) -> None:
         taken = self.buffer.add(ping)
-        if taken.kept and self.spool is not None:
-            self.spool.ping(ping.seq, ping.soundings)
+        if taken.kept:
+            self.heard_t_s = max(self.heard_t_s, ping.t_s)
+            if self.spool is not None:
+                self.spool.ping(ping.seq, ping.soundings)
         self.arrived.set()
         if taken.implausible is not None:
             self.log.warning("ping_refused", seq=ping.seq, reason=taken.implausible)
@@ -220,6 +226,7 @@ class Detector(Service):
         else:
             return  # the bus closed first
         announced = time.perf_counter()
+        self.heard_t_s = max(self.heard_t_s, ev.t_s)
         self._survey_cut = ev.pings if ev.pings is not None else self.buffer.last_seq
         with self.ctx.computing("detect"):
             if ev.pings is not None:  # its last pings may still be on their way
@@ -248,7 +255,7 @@ class Detector(Service):
             result = await self._fed(up_to_seq, True)
             assert result is not None
             detect_s = time.perf_counter() - started
-            t = self.ctx.clock.now()
+            t = max(self.ctx.clock.now(), self.heard_t_s)
             # New since the last report published (the worker's own updates between reports
             # may have seen them first).
             new = [x.id for x in result.targets if x.id not in self.found]
