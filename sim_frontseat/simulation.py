@@ -15,7 +15,7 @@ from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState, Setpoint
 from schemas.scenario import Scenario
 from sim_frontseat.frontseat import Frontseat
-from sim_frontseat.payload import Payload
+from sim_frontseat.payload.payload import Payload
 from sim_frontseat.survey import survey_legs
 from sim_frontseat.vehicle import Vehicle, VehicleState
 

@@ -17,7 +17,7 @@ from schemas.system import SYSTEM_TOPICS
 from schemas.topics import QUERIES, TOPICS
 
 REPO = Path(__file__).resolve().parents[3]
-OURS = ("runtime", "schemas", "services", "sim_frontseat")
+OURS = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat")
 # The command line reaches every layer (lazily, per command); it is not part of the core.
 COMMAND_LINE = {"runtime.cli", "runtime.__main__"}
 
@@ -121,14 +121,19 @@ def test_schemas_import_nothing_else_of_ours(module):
     assert all(m.startswith("schemas") for m in imports_of(module)), module
 
 
-@pytest.mark.parametrize("module", sorted(m for m in ALL
-                                          if m.startswith(("services", "sim_frontseat"))))
+@pytest.mark.parametrize("module", sorted(m for m in ALL if m.startswith(
+    ("services", "sim_frontseat", "dune_frontseat"))))
 def test_services_never_import_each_other_and_only_their_shells_touch_the_bus(module):
-    top = ".".join(module.split(".")[:2]) if module.startswith("services") else "sim_frontseat"
+    if module.startswith("services"):
+        tops: tuple[str, ...] = (".".join(module.split(".")[:2]),)
+    elif module.startswith("dune_frontseat"):
+        tops = ("dune_frontseat", "sim_frontseat")  # DUNE flies over our simulated world
+    else:
+        tops = ("sim_frontseat",)
     deps = imports_of(module)
     for dep in deps:
-        if dep.startswith(("services.", "sim_frontseat")):
-            assert dep.startswith(top), f"{module} imports {dep}"
+        if dep.startswith(("services.", "sim_frontseat", "dune_frontseat")):
+            assert dep.startswith(tops), f"{module} imports {dep}"
     is_shell = module.endswith(".service") or module.endswith("__init__")
     bus_parts = {"runtime.bus", "runtime.service", "runtime.runner", "runtime.tasks"}
     if not is_shell:

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from schemas.scenario import Scenario
-from sim_frontseat.payload import SONAR_MIN_DEPTH_M, Payload
+from sim_frontseat.payload.payload import SONAR_MIN_DEPTH_M, Payload
 
 SCENARIO = Scenario.model_validate({"multibeam": {"rate": 2.0},
                                     "survey": {"sonar_off": [[30.0, 40.0]]}})

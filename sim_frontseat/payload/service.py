@@ -16,7 +16,7 @@ from schemas.mission import MissionSetup
 from schemas.nav import NavState
 from schemas.topics import FRONTSEAT_STATUS, MULTIBEAM, NAV
 from sim_frontseat.params import ScenarioParams
-from sim_frontseat.payload import Payload
+from sim_frontseat.payload.payload import Payload
 
 SONAR_SILENT = (Mode.SURFACE, Mode.ENDED)
 
