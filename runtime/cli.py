@@ -125,7 +125,9 @@ def cmd_service(args: argparse.Namespace) -> int:
         detail = describe(exc) if isinstance(exc, ValidationError) else str(exc)
         return _fail(f"service {args.name}: params: {detail}")
     if args.nice:
-        os.nice(args.nice)  # inherited by its worker processes too
+        from runtime.workers import lower_workers
+
+        lower_workers(args.nice)
     name = args.instance or cls.name or args.name.rsplit(":", 1)[-1].lower()
     connect = tuple(args.connect or [DEFAULT_ENDPOINT])
     try:
@@ -375,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the router's credentials file (default: $AUV_CREDENTIALS, or the "
                         "one its launcher wrote on this machine)")
     s.add_argument("--nice", type=int, default=0, choices=range(20), metavar="N",
-                   help="lower this process's CPU priority by N (0-19)")
+                   help="lower the CPU priority of this service's worker processes (its "
+                        "heavy computation) by N (0-19); the service itself keeps its own")
     s.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
     s.set_defaults(func=cmd_service)
 

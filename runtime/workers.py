@@ -26,6 +26,16 @@ import structlog
 T = TypeVar("T")
 
 _PR_SET_PDEATHSIG = 1
+# Added to every pool's own niceness: a service's `--nice` (its launch file's `nice`) lowers
+# its workers, never the service itself, which must go on speaking on the bus, renewing its
+# compute lease and answering signals however busy the host.
+_service_nice = 0
+
+
+def lower_workers(nice: int) -> None:
+    """Run this process's worker pools `nice` lower (0-19 in all)."""
+    global _service_nice
+    _service_nice = nice
 
 
 def _worker_init(service_pid: int, tie: bool, nice: int) -> None:
@@ -71,7 +81,8 @@ class WorkerPool:
         tie = threading.current_thread() is threading.main_thread()
         self._pool = ProcessPoolExecutor(
             max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_worker_init, initargs=(os.getpid(), tie, self._nice))
+            initializer=_worker_init,
+            initargs=(os.getpid(), tie, min(self._nice + _service_nice, 19)))
         if self._warm_up is not None:
             loop = asyncio.get_running_loop()
             self._warming = [loop.run_in_executor(self._pool, self._warm_up)

@@ -41,8 +41,9 @@ class ServiceSpec(Model):
         default=None, description="endpoints to join instead of the launcher's router"
     )
     clock: Literal["sim", "wall"] | None = None
-    nice: int = Field(0, ge=0, le=19, description="lower CPU priority, for heavy computation "
-                      "that must not starve the control loops")
+    nice: int = Field(0, ge=0, le=19, description="lower CPU priority of the service's worker "
+                      "processes, for heavy computation that must not starve the control "
+                      "loops; the service itself (its bus, compute lease, signals) keeps its own")
     env: dict[str, str] = Field(default_factory=dict)
 
 

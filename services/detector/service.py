@@ -37,7 +37,6 @@ BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
 SURVEY_PINGS_WAIT_S = 0.5  # wall: for the survey's last pings after its end is announced
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
-WORKER_NICE = 10
 
 _detection: Detection | None = None  # the worker process's own, for the whole mission
 
@@ -116,7 +115,7 @@ class Detector(Service):
         pings = self.ctx.subscribe(MULTIBEAM)
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
         queries = self.ctx.queryable(DETECT)
-        async with WorkerPool(1, warm_up=_warm_up, nice=WORKER_NICE,
+        async with WorkerPool(1, warm_up=_warm_up,
                               name=self.ctx.name) as pool:
             self.pool = pool
             await pool.warmed()

@@ -83,8 +83,10 @@ async def test_silent_backseat_loiters_then_surfaces(procs, endpoint, client: Bu
     assert surface.t == pytest.approx(200.0, abs=0.5)
     assert "deadline" in loiter.reason and "mission timer" in surface.reason
     # While loitering it flew the idle circle of loiter_radius (25 m) around one centre.
+    # (The fixes this test heard: a latest-only stream, of which a loaded host drops many.)
     circling = [n for n in bs.nav if loiter.t + 15 < n.t_s < surface.t]
-    assert len(circling) > 100
+    assert len(circling) >= 20
+    assert circling[-1].t_s - circling[0].t_s > 0.8 * (surface.t - loiter.t - 15)
     x = np.array([n.north_m for n in circling])
     y = np.array([n.east_m for n in circling])
     # least-squares circle: x^2 + y^2 = 2 a x + 2 b y + c
@@ -101,7 +103,9 @@ async def test_silence_mid_way_gives_loiter_and_a_request_gives_control_back(
         start_frontseat(procs, endpoint, small(), speed=50)
         await bs.wait_event("handover")
         await bs.hold(0.0, 6.0, 1.5, for_s=20.0)
-        last_sent = bs.clock.now()
+        # The fix the last setpoint answered (the frontseat stepped no further without it),
+        # not this process's clock, which a loaded host may leave seconds off.
+        last_sent = bs.nav[-1].t_s
         timeout = await bs.wait_event("setpoint_timeout", timeout_s=20)
         assert timeout.mode is Mode.LOITER
         assert timeout.t_s - last_sent == pytest.approx(2.0, abs=0.7)
