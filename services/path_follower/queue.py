@@ -155,6 +155,12 @@ class PathQueue:
             self.log.info("follower_idle", paths_done=len(self.done))
             self._idle_said = True
 
+    def ahead_m(self) -> float:
+        """Metres left to fly: the rest of the active path and every queued one."""
+        a = self.active
+        left = a.los.path.length - a.los.along_m if a is not None else 0.0
+        return max(left, 0.0) + sum(c.path.length_m for c in self.waiting)
+
     def progress(self, t_s: float, cross_track_m: float) -> PathProgress:
         a = self.active
         return PathProgress(
