@@ -113,7 +113,7 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
     png = (tmp / "map.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
     # A target in a gap the survey left is found by the fill, and the map says so; every
-    # other one by the survey. Either way it is reported after the survey's end.
+    # other one by the survey. Either way it is reported no earlier than the survey's end.
     end = report.handover.survey_end_t
     words = Image.open(tmp / "map.png").text["Description"]
     gaps = [Polygon(g.polygon) for g in report.gaps]
@@ -121,7 +121,11 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
         found = min(report.targets, key=lambda t: math.dist(t.center, truth.center))
         hidden = any(g.contains(Point(truth.center)) for g in gaps)
         assert found.found_in == ("fill" if hidden else "survey"), (found, truth, hidden)
-        assert found.found_t > end
+        # At the survey's end at the earliest: a detector whose clock lags on a loaded host
+        # stamps its survey report with the survey's end, the newest time it has heard.
+        assert found.found_t >= end
+        if hidden:
+            assert found.found_t > end
         assert f"T{found.id} at" in words and (f"found in the {found.found_in}" in words)
         inspected = [p for p in report.plan if p.kind == "inspect"
                      and p.target_or_gap_id == found.id]
