@@ -172,14 +172,10 @@ class World:
         open_ = np.arange(len(idx))
         for _ in range(200):
             s = a[open_, None] + MARCH_STEP_M * pieces
-            f = self._water_above(origin, dd[open_], s)
-            dry = f[:, 1:] <= 0.0  # its start is in water: above the lifted seabed, or looked at
-            got = dry.any(axis=1)
-            k = np.argmax(dry, axis=1)[got] + 1
-            done, s, f = open_[got], s[got], f[got]
-            rows = np.arange(len(done))
-            a[done], fa[done] = s[rows, k - 1], f[rows, k - 1]
-            b[done], fb[done] = s[rows, k], f[rows, k]
+            # Its start is in water: above the lifted seabed, or looked at in the last round.
+            got, *bracket = _first_dry(s, self._water_above(origin, dd[open_], s))
+            done = open_[got]
+            a[done], fa[done], b[done], fb[done] = (x[got] for x in bracket)
             open_ = open_[~got]
             if open_.size == 0:
                 break
@@ -189,9 +185,9 @@ class World:
         return t
 
     def _water_above(self, origin: np.ndarray, d: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Height (m) of the rough seabed below the points at distances `s` along rays `d`
-        (rays on the first axis); negative under it."""
-        q = origin + s[..., None] * (d if s.ndim == 1 else d[:, None, :])
+        """Height (m) of the rough seabed below the points at distances `s` (rays, points)
+        along rays `d`; negative under it."""
+        q = origin + s[..., None] * d[:, None, :]
         return self.seabed_depth(q[..., 0], q[..., 1]) - q[..., 2]
 
     def _first_crossing(self, origin: np.ndarray, d: np.ndarray, a: np.ndarray,
@@ -201,14 +197,21 @@ class World:
         once (numpy's cost is per call, not per point), then the last piece is taken as
         straight."""
         inner = np.arange(1, SECTION_POINTS + 1) / (SECTION_POINTS + 1)
-        rows = np.arange(len(a))
         for _ in range(SECTIONS - 1):  # the march above was the first round
             s = np.column_stack([a, a[:, None] + (b - a)[:, None] * inner, b])
             f = np.column_stack([fa, self._water_above(origin, d, s[:, 1:-1]), fb])
-            k = np.argmax(f[:, 1:] <= 0.0, axis=1) + 1  # the first piece end in the seabed
-            a, fa = s[rows, k - 1], f[rows, k - 1]
-            b, fb = s[rows, k], f[rows, k]
+            _, a, fa, b, fb = _first_dry(s, f)  # its end is in the seabed: always one
         return a + (b - a) * np.clip(fa / np.maximum(fa - fb, 1e-12), 0.0, 1.0)
+
+
+def _first_dry(s: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, ...]:
+    """For rows of points `s` along rays with their heights above the seabed `f`, the first
+    piece that ends in the seabed, after the first point: (rows that have one, its start and
+    the height there, its end and the height there)."""
+    dry = f[:, 1:] <= 0.0
+    k = np.argmax(dry, axis=1) + 1
+    rows = np.arange(len(s))
+    return dry.any(axis=1), s[rows, k - 1], f[rows, k - 1], s[rows, k], f[rows, k]
 
 
 def _ray_box(o: np.ndarray, d: np.ndarray, b: OrientedBox) -> np.ndarray:
