@@ -111,9 +111,11 @@ class Context:
         self._check(topic, self._writes, "publishes")
         return self.bus.publisher(topic, **parts)
 
-    def subscribe(self, topic: Topic[M], **parts: str) -> Subscription[M]:
+    def subscribe(self, topic: Topic[M], *, policy: Policy | None = None,
+                  capacity: int | None = None, **parts: str) -> Subscription[M]:
+        """`policy` and `capacity` override the topic's for this service alone (Bus.subscribe)."""
         self._check(topic, self._reads, "subscribes to")
-        return self.bus.subscribe(topic, **parts)
+        return self.bus.subscribe(topic, policy=policy, capacity=capacity, **parts)
 
     def latest(self, topic: Topic[M], **parts: str) -> Latest[M]:
         """Subscribe now and keep only the newest message for the reader: `.value`, or

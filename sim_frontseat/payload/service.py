@@ -14,11 +14,13 @@ from runtime.tasks import run_with_daemons
 from schemas.frontseat import Mode
 from schemas.mission import MissionSetup
 from schemas.nav import NavState
+from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_STATUS, MULTIBEAM, NAV
 from sim_frontseat.params import ScenarioParams
 from sim_frontseat.payload.payload import Payload
 
 SONAR_SILENT = (Mode.SURFACE, Mode.ENDED)
+NAV_BACKLOG = 1024  # fixes: almost a minute of DUNE's 20 Hz
 
 
 class PayloadSimulator(Service):
@@ -35,7 +37,9 @@ class PayloadSimulator(Service):
         payload = Payload(self.params.scenario)
         pings = self.ctx.publisher(MULTIBEAM)
         status = self.ctx.latest(FRONTSEAT_STATUS)
-        navs = self.ctx.subscribe(NAV)
+        # Every fix, not the newest: a sonar keeps its schedule however late a busy host
+        # delivers them (one ping a period, at the first fix of the period).
+        navs = self.ctx.subscribe(NAV, policy=Policy.LOSSLESS, capacity=NAV_BACKLOG)
 
         def on_nav(nav: NavState) -> None:
             st = status.value
