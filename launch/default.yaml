@@ -9,10 +9,12 @@ services:
   - name: planner
     service: planner
     params: {workers: 1}
-    nice: 10                  # heavy computation yields to the control loops
+    # Heavy computation yields to the control loops, but only a little: at 10 a loaded host's
+    # busy programs got ten times its share, and a detection took minutes.
+    nice: 3
   - name: detector
     service: detector
-    nice: 10
+    nice: 3
   - name: follower
     service: follower
     params: {lookahead_m: 25.0}

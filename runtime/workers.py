@@ -95,7 +95,14 @@ class WorkerPool:
         for fut in self._warming:
             fut.cancel()
         assert self._pool is not None
+        # A job still running is no use to a service that is leaving, and the executor's
+        # exit hook would wait for it (minutes, for a detection starved on a loaded host):
+        # its worker is stopped.
+        busy = list((self._pool._processes or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in busy:
+            if proc.is_alive():
+                proc.terminate()
 
     def _warmed_one(self, fut: asyncio.Future) -> None:
         if not fut.cancelled() and fut.exception() is not None:

@@ -45,6 +45,9 @@ class DetectionReport(Message):
     during: Literal["survey", "fill", "inspection"] = Field(
         "survey", description="what the soundings new in this report were flown for")
     new_ids: list[int] = Field(default_factory=list, description="targets no earlier report had")
+    merged: dict[int, int] = Field(
+        default_factory=dict, description="ids of earlier reports that turned out to be pieces "
+        "of another target: each retired id -> the id of the target it is part of")
     soundings: int = Field(ge=0, description="soundings the detection used")
     cell_m: float = Field(gt=0)
     targets: list[DetectedTarget] = Field(default_factory=list)

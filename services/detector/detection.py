@@ -63,6 +63,7 @@ class DetectResult:
     soundings: int  # soundings used: those inside the plane grid
     noise_m: float  # median noise of the seabed cells about their planes
     new_ids: list[int] = field(default_factory=list)
+    merged: dict[int, int] = field(default_factory=dict)  # every retired id -> the id it joined
     rejected: list[Evidence] = field(default_factory=list)  # clusters judged seabed texture
     changed_cells: int = 0  # cells refitted by this update
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
@@ -124,7 +125,8 @@ class Detection:
         """The targets' ids as they stand (JSON-ready), for `restore_ids` in a new Detection."""
         ids = self.identities
         return {"known": [t.model_dump(mode="json") for t in ids.known.values()],
-                "next_id": ids.next_id}
+                "next_id": ids.next_id,
+                "retired": [[k, v] for k, v in sorted(ids.retired.items())]}
 
     def restore_ids(self, ids: dict) -> None:
         """Take the ids of another Detection (`ids()`): an update over the same soundings then
@@ -132,6 +134,7 @@ class Detection:
         known = [ReportTarget.model_validate(t) for t in ids["known"]]
         self.identities.known = {t.id: t for t in known}
         self.identities.next_id = int(ids["next_id"])
+        self.identities.retired = {int(k): int(v) for k, v in ids.get("retired", [])}
 
     def update(self) -> DetectResult:
         """Refit the cells with new soundings and report over all of them."""
@@ -167,6 +170,7 @@ class Detection:
         timings["total"] = time.perf_counter() - t0 + timings["store"]
         return DetectResult(targets=targets, gaps=gaps, gap_cells=gap_cells, bathymetry=bathy,
                             soundings=len(self.store), noise_m=fit.noise_m, new_ids=new_ids,
+                            merged=dict(self.identities.retired),
                             rejected=rejected, changed_cells=len(changed), timings=timings)
 
     def _changed_cells(self, fit: PlaneFit, dirty: np.ndarray) -> np.ndarray:

@@ -269,7 +269,8 @@ class Detector(Service):
             self.reports += 1
         self.log.info("detection_done", seq=report.seq, during=during, label=label,
                       soundings=result.soundings, targets=len(report.targets),
-                      new=new, gaps=len(report.gaps), detect_s=round(detect_s, 4),
+                      new=new, merged=report.merged,
+                      gaps=len(report.gaps), detect_s=round(detect_s, 4),
                       latency_s=round(time.perf_counter() - since, 4),
                       rejected=len(result.rejected), changed_cells=result.changed_cells,
                       stages={k: round(v, 4) for k, v in result.timings.items()})
@@ -282,11 +283,13 @@ class Detector(Service):
 def to_message(result: DetectResult, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
                during: str = "survey", found: dict[int, tuple[float, str]] | None = None,
                new_ids: list[int] | None = None) -> DetectionReport:
-    """The bus message of a result; `found`: when and in what each target id first came."""
+    """The bus message of a result; `found`: when and in what each target id first came (of
+    the ids merged into others, only those a report has told are news)."""
     found = found or {}
     return DetectionReport(
         t_s=t_s, seq=seq, during=during,
         new_ids=list(result.new_ids if new_ids is None else new_ids),
+        merged={k: v for k, v in result.merged.items() if k in found},
         soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
         targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
                                 yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,

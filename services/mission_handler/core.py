@@ -460,11 +460,20 @@ class MissionCore:
     def _add_inspections(self, report: DetectionReport) -> None:
         """An inspection pass for each target no subarea has inspected or will (never one
         twice), flown next: the vehicle is near where it was found."""
-        known = {s.ref_id for s in self.state.subareas if s.kind == "inspect"}
+        subs = self.state.subareas
+        # Pieces of one object, merged: its target is inspected if a piece was; a piece's
+        # pass not begun yet (not even being planned) is dropped, as the whole target's
+        # replaces it.
+        joined = report.merged
+        begun = self.job.sub if self.job else None
+        for k in [k for k, s in enumerate(subs) if s.kind == "inspect" and s is not begun
+                  and s.status == "pending" and s.ref_id in joined][::-1]:
+            self.log.info("target_merged", id=subs[k].ref_id, into=joined[subs[k].ref_id])
+            del subs[k]
+        known = {joined.get(s.ref_id, s.ref_id) for s in subs if s.kind == "inspect"}
         fresh = [t for t in report.targets if t.id not in known]
         if not fresh:
             return
-        subs = self.state.subareas
         at = next((k for k, s in enumerate(subs) if s.status == "pending"), len(subs))
         for t in fresh:
             sub = inspection(t, self.spec)

@@ -95,7 +95,22 @@ def test_a_restart_from_the_soundings_and_the_ids_gives_the_same_targets_the_sam
                   CylinderTarget(kind="cylinder", center=(89.36263514728117, 105.0),
                                  radius=1.6075555264982926, height=1.1132072904239947)),
          chunks=6, seed=5696)
+# Found by a loaded run: a box's wall at one swath's edge and its top from the next lane,
+# 3 m apart, are two targets until the lane goes on over the rest of it.
+@example(objects=(
+    BoxTarget(kind="box", center=(90.0, 106.32925418268698),
+              size=(12.84028888927093, 7.546548349257842, 3.0), yaw=51.72601811903095),
+    BoxTarget(kind="box", center=(30.0, 35.273697968741715),
+              size=(14.0, 8.230390524756338, 2.958017386544704), yaw=128.57388060687597),
+    BoxTarget(kind="box", center=(90.02771696682636, 37.45267285541134),
+              size=(11.301792234344315, 8.5, 2.909661061960485), yaw=172.49734191038166),
+    CylinderTarget(kind="cylinder", center=(30.0, 105.00006103515625),
+                   radius=2.179802746211081, height=1.1)),
+    chunks=6, seed=7873)
 def test_a_target_seen_again_keeps_its_id_and_is_never_a_second_one(objects, chunks, seed):
+    """Each object ends with one id, the one it was first given or, when it was first seen
+    as pieces too far apart to link, the oldest of theirs (the others are retired into it,
+    and never come back)."""
     cloud = survey(PLAN, seabed(26.0, (0.0, 0.01), []), list(objects), seed=seed)
     live = Detection(cloud.area)
     ids_of: dict[int, set[int]] = {k: set() for k in range(len(cloud.targets))}
@@ -108,10 +123,14 @@ def test_a_target_seen_again_keeps_its_id_and_is_never_a_second_one(objects, chu
             near = [math.dist(t.center, truth.center) for truth in cloud.targets]
             ids_of[int(np.argmin(near))].add(t.id)
         assert len({t.id for t in result.targets}) == len(result.targets)
+        assert not {t.id for t in result.targets} & set(result.merged)
     final = {t.id for t in result.targets}
     assert len(final) == len(cloud.targets)
-    assert all(len(ids) == 1 for ids in ids_of.values()), ids_of
-    assert issued == final  # no id was ever given to a passing fragment
+    for ids in ids_of.values():
+        assert len({result.merged.get(k, k) for k in ids}) == 1, (ids_of, result.merged)
+        assert min(ids) in final  # the oldest id stays
+    assert issued == final | set(result.merged)  # no id given to a passing fragment
+    assert set(result.merged.values()) <= final
 
 
 def test_a_target_in_a_skipped_lane_is_found_when_the_lane_is_filled():

@@ -323,6 +323,28 @@ def test_a_target_found_during_the_fill_is_inspected_once_before_mission_done():
     assert not c.state.mission_done
 
 
+def test_pieces_of_one_target_merged_by_the_detector_are_inspected_as_one():
+    c, _ = planning(targets=3, gaps=0)
+    first = c.state.subareas[0].ref_id  # being planned
+    rest = [s.ref_id for s in c.state.subareas[1:]]
+    # The detector finds that the target first asked about and another were one object; the
+    # third is unchanged.
+    merged = {rest[0]: first}
+    kept = [t for t in report(3, 0).targets if t.id not in merged]
+    again = report(3, 0).model_copy(update={"seq": 1, "t_s": 950.0, "during": "inspection",
+                                            "targets": kept, "merged": merged})
+    c.on_detection(again, now(t=950.0))
+    inspected = [s.ref_id for s in c.state.subareas if s.kind == "inspect"]
+    assert sorted(inspected) == sorted([first, rest[1]])  # the piece's pass dropped, none added
+    # And a piece whose pass is under way counts for the whole target: no second pass.
+    merged = {first: rest[1]}
+    kept = [t for t in kept if t.id != first]
+    later = again.model_copy(update={"seq": 2, "t_s": 960.0, "targets": kept,
+                                     "merged": merged})
+    c.on_detection(later, now(t=960.0))
+    assert sorted(s.ref_id for s in c.state.subareas if s.kind == "inspect") == sorted(inspected)
+
+
 def test_a_detector_that_does_not_answer_leaves_the_mission_to_end_with_what_it_has():
     c, req = planning()
     flown(c, fly_all(c, req))
