@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast test-soak test-faults soak-faults bench lint clean
+.PHONY: install demo test test-fast test-soak test-faults test-dune soak-faults bench lint clean
 
 install: $(STAMP)
 
@@ -34,6 +34,19 @@ test-soak: $(STAMP)
 # Whole missions with one fault each (issue 13's table), on a real router: .ci/run runs them.
 test-faults: $(STAMP)
 	$(BIN)/python -m pytest -m faults
+
+# Whole missions flown by LSTS DUNE's simulated LAUV (issue 15), in real time: DUNE is built
+# first, once, into ~/.cache/auv/dune (minutes); each mission runs in its own private network
+# namespace, so the two run side by side. .ci/run runs it.
+DUNE_STAMP := $(VENV)/.installed-dune
+
+$(DUNE_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[dev,dune]'
+	touch $(DUNE_STAMP)
+
+test-dune: $(DUNE_STAMP)
+	$(BIN)/python -c 'from dune_frontseat.dune import binary; print("DUNE:", binary())'
+	$(BIN)/python -m pytest -m dune -n 2
 
 # Ten small missions back to back, each with one fault at a random moment (bench/soak.py).
 soak-faults: $(STAMP)

@@ -17,6 +17,7 @@ from dune_frontseat.translate import Fix, ReferencePoint
 BRIDGE_ID = 0x4A01  # this bridge's IMC address: any id DUNE's configuration does not use
 ANY_ENTITY = 0xFF
 SURVEY_PLAN_ID = "auv-survey"
+BACKSEAT_PLAN_ID = "auv-backseat"  # FollowReference alone: control asked for again
 
 
 def addressed(msg: imcpy.Message, vehicle_id: int) -> imcpy.Message:
@@ -62,6 +63,18 @@ def survey_plan(points: list[Waypoint], handover_timeout_s: float,
         tr = imcpy.PlanTransition()
         tr.source_man, tr.dest_man, tr.conditions = a, b, "ManeuverIsDone"
         spec.transitions.append(tr)
+    return spec
+
+
+def backseat_plan(timeout_s: float, loiter_radius_m: float) -> imcpy.PlanSpecification:
+    """The backseat's maneuver alone, under the same id as in the survey plan."""
+    spec = imcpy.PlanSpecification()
+    spec.plan_id = BACKSEAT_PLAN_ID
+    spec.description = "auv-backseat: the backseat again"
+    spec.start_man_id = HANDOVER_ID
+    pm = imcpy.PlanManeuver()
+    pm.maneuver_id, pm.data = HANDOVER_ID, follow_reference(timeout_s, loiter_radius_m)
+    spec.maneuvers.append(pm)
     return spec
 
 

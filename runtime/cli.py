@@ -10,6 +10,8 @@ import argparse
 import asyncio
 import json
 import os
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -190,8 +192,44 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return asyncio.run(launch(spec, listen=args.listen, tls=tls))
 
 
+NETNS_MARK = "AUV_IN_DUNE_NETNS"  # set inside the namespace made for DUNE: never make another
+
+
+def _in_private_network(args: argparse.Namespace) -> int | None:
+    """For `--frontseat dune`: DUNE built (outside, as building may install packages), then
+    this same command again inside a private network namespace with only loopback up, as
+    DUNE broadcasts on every interface. None when already inside one."""
+    from dune_frontseat import dune
+
+    if dune.in_private_network():
+        return None
+    if os.environ.get(NETNS_MARK):
+        return _fail("auv run --frontseat dune: the private network namespace made for DUNE "
+                     "still shows other interfaces than loopback")
+    try:
+        dune.binary()
+    except dune.DuneUnavailable as exc:
+        return _fail(f"auv run --frontseat dune: {exc}")
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return _fail("auv run --frontseat dune: needs unshare and ip (util-linux, iproute2) "
+                     "to give DUNE a private network")
+    inner = [sys.executable, "-m", "runtime", *args.argv]
+    # unshare says in one line why it cannot (it needs root, or user namespaces).
+    return subprocess.run(["unshare", "-n", "sh", "-c", 'ip link set lo up && exec "$@"',
+                           "sh", *inner], check=False, env={**os.environ, NETNS_MARK: "1"}
+                          ).returncode
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from runtime.mission.run import DEFAULT_SCENARIO, run_mission
+    from runtime.mission.run import DEFAULT_LAUNCH_DUNE, DEFAULT_SCENARIO, run_mission
+    speed = args.speed
+    launch_file = args.launch
+    if args.frontseat == "dune":
+        outside = _in_private_network(args)
+        if outside is not None:
+            return outside
+        speed = 1.0  # DUNE runs in real time only
+        launch_file = launch_file or str(DEFAULT_LAUNCH_DUNE)
     try:
         tls = _tls_files(args)
         security.check_listen(args.listen or [DEFAULT_ENDPOINT], tls)
@@ -200,13 +238,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     logging_setup.configure(service="run", vehicle="auv1", level="warning")
     try:
         return asyncio.run(run_mission(
-            scenario_file=Path(args.scenario or DEFAULT_SCENARIO), speed=args.speed,
+            scenario_file=Path(args.scenario or DEFAULT_SCENARIO), speed=speed,
             listen=args.listen or [DEFAULT_ENDPOINT],
             report_file=Path(args.report) if args.report else None,
             plot_file=Path(args.plot) if args.plot else None,
             log_file=Path(args.log) if args.log else None,
             record_file=Path(args.record) if args.record else None,
-            tls=tls, **({"launch_file": Path(args.launch)} if args.launch else {})))
+            tls=tls, **({"launch_file": Path(launch_file)} if launch_file else {})))
     except FileError as exc:
         return _fail(str(exc))
 
@@ -352,7 +390,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"where the router listens, repeatable (default {DEFAULT_ENDPOINT})")
     r.add_argument("--record", metavar="FILE.mcap", help="record every message into MCAP")
     r.add_argument("--launch", metavar="FILE", help="the vehicle's services and their settings "
-                   "(default launch/default.yaml)")
+                   "(default launch/default.yaml, or launch/dune.yaml with --frontseat dune)")
+    r.add_argument("--frontseat", choices=["sim", "dune"], default="sim",
+                   help="who flies the vehicle: our simulated frontseat (default), or LSTS "
+                   "DUNE's simulated LAUV (built once, run in real time inside a private "
+                   "network namespace)")
     r.add_argument("--tls-cert", metavar="PEM", help="certificate, for a tls/ --listen")
     r.add_argument("--tls-key", metavar="PEM", help="its private key")
     r.add_argument("--tls-ca", metavar="PEM",
@@ -471,6 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         return int(args.func(args))
     except KeyboardInterrupt:

@@ -1,5 +1,6 @@
 # For LSTS DUNE's simulated LAUV, which flies in real time only: three short lanes, the middle
-# one left out, one box in plain view. About seven minutes from the dive to the surface.
+# one left out, one box in plain view near the survey's end. About six minutes from the dive
+# to the surface.
 name: dune-small
 seed: 31
 start: [-25.0, 0.0]
@@ -8,9 +9,9 @@ vehicle: {speed: 1.5, min_turn_radius: 10.0, max_vertical_speed: 0.3, min_altitu
           max_depth: 50.0}
 seabed: {depth: 22.0, slope: [0.0, 0.0], roughness: 0.05}
 targets:
-  - {kind: box, center: [40.0, 5.0], size: [8.0, 4.0, 2.0], yaw: 20.0}
+  - {kind: box, center: [20.0, 70.0], size: [8.0, 4.0, 2.0], yaw: 20.0}
 survey:
-  area: [[0.0, -10.0], [0.0, 90.0], [70.0, 90.0], [70.0, -10.0]]
+  area: [[0.0, -10.0], [0.0, 90.0], [45.0, 90.0], [45.0, -10.0]]
   depth: 4.0
   lane_spacing: 40.0
   lane_heading: 0.0

@@ -13,31 +13,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
 from schemas.timeline import TimelineEntry
+from sim_frontseat.envelope import Envelope
 from sim_frontseat.guidance import circle_heading, leg_heading
 from sim_frontseat.survey import Leg
 from sim_frontseat.vehicle import Command, VehicleState
 from sim_frontseat.world import World
 
 DEPTH_REACHED_M = 0.5  # DIVE ends this close to the survey depth
-# The envelope leaves room for the vehicle's own depth loop: it lags its command and needs
-# some depth error to climb at full rate, so the terrain look-ahead assumes it climbs at only
-# half its limit, and the clamp keeps a margin above min_altitude for the overshoot.
-CLIMB_FRACTION = 0.5
-ALTITUDE_MARGIN_M = 1.5
-SAFE_DEPTH_EVERY_M = 0.75
 SURFACED_M = 0.2  # SURFACE ends this close to the surface
-# The terrain look-ahead: rings around the vehicle, in every direction it could turn to.
-_RING_M = np.array([0.0, 3.0, 6.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0])
-_DIRECTIONS = np.linspace(0.0, 2 * math.pi, 12, endpoint=False)
-_RING_N = (_RING_M[:, None] * np.cos(_DIRECTIONS)[None, :]).ravel()
-_RING_E = (_RING_M[:, None] * np.sin(_DIRECTIONS)[None, :]).ravel()
-_RING_D = np.repeat(_RING_M, len(_DIRECTIONS))
 
 
 @dataclass
@@ -66,7 +53,6 @@ class Frontseat:
     loiter_center: tuple[float, float] | None = None
     loiter_depth_m: float = 0.0
     hold_heading_rad: float = 0.0  # HANDOVER: straight on, along the last lane
-    _safe: tuple[tuple[float, float], float] | None = None  # where, and the safe depth there
     control_requested: str = ""  # in LOITER: why the backseat asked for control ("": it has not)
     _events: list[FrontseatEvent] = field(default_factory=list)
 
@@ -75,6 +61,7 @@ class Frontseat:
         spec = self.scenario.vehicle
         self.lookahead_m = 2.0 * spec.min_turn_radius
         self.loiter_radius_m = max(self.scenario.frontseat.loiter_radius, spec.min_turn_radius)
+        self.envelope = Envelope(self.scenario.vehicle, self.world)
 
     # -- inputs from the backseat ----------------------------------------------------------
 
@@ -208,29 +195,8 @@ class Frontseat:
                                  self.lookahead_m, clockwise=True)
         return Command(heading, self.loiter_depth_m, self.scenario.vehicle.speed)
 
-    # -- the envelope ----------------------------------------------------------------------
-
-    def safe_depth(self, s: VehicleState) -> float:
-        """The deepest depth that keeps min_altitude here and wherever the vehicle can get to
-        before it could climb away, and max_depth. Looked up again every SAFE_DEPTH_EVERY_M of
-        travel: in between the vehicle cannot lose more than a few centimetres of the margin."""
-        here = (s.north_m, s.east_m)
-        if self._safe is not None and math.dist(here, self._safe[0]) < SAFE_DEPTH_EVERY_M:
-            return self._safe[1]
-        spec = self.scenario.vehicle
-        below = self.world.depth_below(s.north_m + _RING_N, s.east_m + _RING_E)
-        climb = _RING_D / spec.speed * spec.max_vertical_speed * CLIMB_FRACTION
-        floor = below - spec.min_altitude - ALTITUDE_MARGIN_M + climb
-        depth = float(min(spec.max_depth, np.min(floor)))
-        self._safe = (here, depth)
-        return depth
-
     def clamp(self, cmd: Command, s: VehicleState) -> Command:
-        depth = min(max(cmd.depth_m, 0.0), max(self.safe_depth(s), 0.0))
-        surge = min(max(cmd.surge_mps, 0.0), self.scenario.vehicle.speed)
-        if depth == cmd.depth_m and surge == cmd.surge_mps:
-            return cmd
-        return Command(cmd.heading_rad, depth, surge)
+        return self.envelope.clamp(cmd, s)
 
     # -- modes, events, status -------------------------------------------------------------
 

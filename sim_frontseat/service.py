@@ -38,10 +38,11 @@ from schemas.topics import (
     NAV,
     SETPOINT,
 )
+from sim_frontseat.crew import wait_for_crew
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
-from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
-from sim_frontseat.params import ScenarioParams
+from sim_frontseat.pacing import UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.params import VehicleRecordParams
 from sim_frontseat.record import FlightRecord
 from sim_frontseat.simulation import Simulation
 
@@ -57,7 +58,7 @@ HANDOVER_COMPUTE_S = 0.5
 RECORD_EVERY_WALL_S = 2.0  # the flight record on disk is at most this old if the process dies
 
 
-class FrontseatParams(ScenarioParams):
+class FrontseatParams(VehicleRecordParams):
     speed: float = Field(50.0, gt=0, description="the most mission time may run, in mission "
                          "seconds per wall second; 1 is real time")
     compute_factor: float | None = Field(
@@ -70,15 +71,6 @@ class FrontseatParams(ScenarioParams):
         "mission at any speed)")
     lockstep_grace_s: float = Field(
         0.5, ge=0, description="wall s a step waits for the backseat's answer; 0: no lockstep")
-    timeline: str | None = Field(None, description="where to write the timeline JSON")
-    trajectory: str | None = Field(
-        None, description="where to write the vehicle's own log: [[t, north, east, depth, "
-        "altitude, heading_deg], ...] at 1 Hz mission time, from dive to surfacing")
-    flown: str | None = Field(
-        None, description="where to write the extremes flown (design 4.3's limits), JSON")
-    wait_for: list[str] = Field(
-        default_factory=list, description="services to wait for on the surface before diving")
-    wait_timeout_s: float = Field(60.0, gt=0, description="then dive anyway, wall s")
 
 
 class SimFrontseat(Service):
@@ -90,10 +82,7 @@ class SimFrontseat(Service):
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
-        return {"scenario_file": setup.scenario_file, "speed": setup.speed,
-                "timeline": setup.file("timeline"), "trajectory": setup.file("trajectory"),
-                "flown": setup.file("flown"),
-                "wait_for": setup.crew}
+        return {**VehicleRecordParams.of_mission(setup), "speed": setup.speed}
 
     async def run(self) -> None:
         scenario = self.params.scenario
@@ -115,7 +104,7 @@ class SimFrontseat(Service):
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
         compute = self.ctx.subscribe(COMPUTE)
         self.ctx.ready()
-        await self._wait_for_crew()
+        await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s, self.log)
         self.clock.rebase(0.0)
         self._started_wall = time.monotonic()
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,
@@ -136,26 +125,6 @@ class SimFrontseat(Service):
 
     def _write_record(self) -> None:
         self.record.write(self.params.trajectory, self.params.flown)
-
-    async def _wait_for_crew(self) -> None:
-        """On the surface at t = 0, the clock paused, until the named services are up: each
-        is announced only once subscribed, and a backseat that misses the first pings misses
-        data."""
-        p = self.params
-        if not p.wait_for:
-            return
-        ticks = self.ctx.publisher(CLOCK)
-
-        async def pause_ticks() -> None:
-            while True:
-                ticks.put(self.clock.tick(0.0, paused=True))
-                await asyncio.sleep(TICK_PERIOD_WALL_S)
-
-        self.log.info("waiting_for_services", services=sorted(p.wait_for))
-        missing = await run_with_daemons(
-            self.ctx.bus.wait_for_presence(p.wait_for, p.wait_timeout_s), pause_ticks())
-        if missing:
-            self.log.warning("services_missing", services=missing, waited_s=p.wait_timeout_s)
 
     def _on_setpoint(self, sp: Setpoint) -> None:
         self.inputs.on_setpoint(sp)

@@ -47,6 +47,7 @@ from schemas.timeline import Timeline
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENARIO = Path("scenarios") / "paper-wreck.yaml"
 DEFAULT_LAUNCH = Path("launch") / "default.yaml"
+DEFAULT_LAUNCH_DUNE = Path("launch") / "dune.yaml"
 PROGRESS_PERIOD_S = 1.0  # wall
 PLAIN_PROGRESS_EVERY_S = 10.0  # wall, when the terminal cannot redraw a line
 

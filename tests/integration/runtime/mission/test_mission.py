@@ -81,8 +81,10 @@ async def watched_auv_run(scenario: Path, report_file: Path) -> AsyncIterator[Wa
             proc.wait()
 
 
-def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
-    """Everything design 5 asks of a mission, against the scenario's ground truth."""
+def check_mission(report: MissionReport, scenario: Scenario, tmp: Path,
+                  clearance_tolerance_m: float = 1.0) -> None:
+    """Everything design 5 asks of a mission, against the scenario's ground truth; passed over
+    each target at the clearance within `clearance_tolerance_m`."""
     v, ins = scenario.vehicle, scenario.inspection
     assert report.result == "completed", report.reason
     assert report.handover.met
@@ -98,7 +100,7 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
     assert np.nanmin(traj[:, 4]) >= v.min_altitude
     assert report.limits.min_altitude >= v.min_altitude
     assert traj[:, 3].max() <= v.max_depth
-    # Every target found, and passed over at the clearance (within 1 m) along its axis.
+    # Every target found, and passed over at the clearance along its axis.
     world = World(scenario)
     for truth in scenario.targets:
         found = min(report.targets, key=lambda t: math.dist(t.center, truth.center))
@@ -107,7 +109,8 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path) -> None:
         true_top = float(world.seabed_depth(*truth.center)) - height
         near = np.hypot(traj[:, 1] - truth.center[0], traj[:, 2] - truth.center[1]) < 3.0
         assert near.any(), f"never passed over the target at {truth.center}"
-        assert np.abs(traj[near, 3] - (true_top - ins.target_clearance)).min() <= 1.0
+        assert (np.abs(traj[near, 3] - (true_top - ins.target_clearance)).min()
+                <= clearance_tolerance_m)
     kinds = [p.kind for p in report.plan]
     assert kinds.count("inspect") >= len(scenario.targets) and "fill" in kinds
     png = (tmp / "map.png").read_bytes()

@@ -1,0 +1,124 @@
+"""Our modes told from what DUNE says: its plan engine, its FollowReference maneuver and its
+supervisor, in the orders DUNE says them (no DUNE here: states come in by name)."""
+
+from __future__ import annotations
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from dune_frontseat.modes import DuneModes, PlanState
+from dune_frontseat.survey_plan import HANDOVER_ID
+from schemas.frontseat import Mode
+from schemas.scenario import Scenario
+
+SCENARIO = Scenario.model_validate({"survey": {"depth": 4.0},
+                                    "frontseat": {"handover_deadline": 10.0,
+                                                  "mission_timeout": 900.0}})
+
+
+def running(man_id: str, plan_id: str = "auv-survey") -> PlanState:
+    return PlanState("EXECUTING", plan_id, man_id, "NONE")
+
+
+def ended(outcome: str, plan_id: str = "auv-survey") -> PlanState:
+    return PlanState("READY", plan_id, "", outcome)
+
+
+def at_handover(t: float = 200.0) -> DuneModes:
+    m = DuneModes(SCENARIO, HANDOVER_ID)
+    m.on_plan(1.0, running("dive"), 0.0, 0.0, 0.0)
+    m.on_depth(30.0, 3.8)
+    m.on_plan(31.0, running("lane0.0"), 0.0, 0.0, 0.0)
+    m.on_plan(t, running(HANDOVER_ID), 60.0, 5.0, 0.2)
+    m.on_follow_ref(t, "WAIT")
+    return m
+
+
+def kinds(m: DuneModes) -> list[str]:
+    return [e.kind for e in m.take_events()]
+
+
+def test_the_survey_then_the_handover_with_the_deadline_dune_enforces():
+    m = at_handover(200.0)
+    assert [e.mode for e in m.timeline] == [Mode.DIVE, Mode.SURVEY, Mode.HANDOVER]
+    evs = m.take_events()
+    handover = next(e for e in evs if e.kind == "handover")
+    assert handover.deadline_s == 210.0 and (handover.north_m, handover.east_m) == (60.0, 5.0)
+    assert [e.kind for e in evs].index("survey_done") < [e.kind for e in evs].index("handover")
+    assert m.steers()  # the maneuver waits: references count from now
+
+
+def test_the_first_reference_followed_gives_control_and_dunes_timeout_takes_it_back():
+    m = at_handover()
+    m.take_events()
+    m.on_follow_ref(201.0, "GOTO")
+    assert m.mode is Mode.BACKSEAT and kinds(m) == ["control_granted"]
+    m.on_follow_ref(240.0, "TIMEOUT")
+    m.on_plan(240.1, ended("FAILURE"), 0.0, 0.0, 0.0)
+    assert m.mode is Mode.LOITER and not m.steers()
+    (ev,) = m.take_events()
+    assert ev.kind == "setpoint_timeout" and "timed out" in ev.reason
+    # Asked again: the maneuver restarts, and the first reference it follows gives control.
+    assert m.request_control(250.0, "plan ready")
+    assert not m.request_control(250.5, "again")  # once is enough
+    assert not m.steers()  # until DUNE runs the new maneuver
+    m.on_plan(251.0, running(HANDOVER_ID, "auv-backseat"), 0.0, 0.0, 0.0)
+    assert m.steers() and m.mode is Mode.LOITER
+    m.on_follow_ref(251.2, "WAIT")
+    m.on_follow_ref(252.0, "GOTO")
+    assert m.mode is Mode.BACKSEAT
+    assert kinds(m) == ["control_requested", "control_granted"]
+
+
+def test_no_reference_at_all_is_a_missed_deadline():
+    m = at_handover(200.0)
+    m.take_events()
+    m.on_follow_ref(210.0, "TIMEOUT")
+    m.on_plan(210.1, ended("FAILURE"), 0.0, 0.0, 0.0)
+    assert m.mode is Mode.LOITER and kinds(m) == ["deadline_missed"]
+
+
+def test_mission_done_surfaces_and_the_surface_ends_it():
+    m = at_handover()
+    m.on_follow_ref(201.0, "GOTO")
+    assert m.mission_done(400.0, "all done")
+    assert m.mode is Mode.SURFACE
+    m.on_plan(400.2, ended("SUCCESS"), 0.0, 0.0, 0.0)  # MANDONE: the plan ends well
+    assert m.mode is Mode.SURFACE
+    m.on_depth(420.0, 1.0)
+    assert m.mode is Mode.SURFACE
+    m.on_depth(430.0, 0.1)
+    assert m.mode is Mode.ENDED
+    assert [e.mode for e in m.timeline][-2:] == [Mode.SURFACE, Mode.ENDED]
+
+
+def test_a_plan_that_fails_during_the_survey_surfaces_and_says_dunes_reason():
+    m = DuneModes(SCENARIO, HANDOVER_ID)
+    m.on_plan(1.0, running("dive"), 0.0, 0.0, 0.0)
+    m.on_vehicle("ERROR", "Depth Sensor: no data")
+    m.on_plan(20.0, ended("FAILURE"), 0.0, 0.0, 0.0)
+    assert m.mode is Mode.SURFACE and "Depth Sensor" in m.timeline[-1].reason
+    assert not m.mission_done(21.0)  # nothing to end: refused, and said
+    assert kinds(m)[-1] == "control_refused"
+
+
+@given(t=st.floats(0.0, 2000.0))
+def test_the_mission_timer_surfaces_once_whatever_the_mode(t):
+    m = at_handover()
+    fired = [m.timer(t), m.timer(t + 1.0)]
+    if t >= SCENARIO.frontseat.mission_timeout:
+        assert fired == [True, False] and m.mode is Mode.SURFACE
+    else:
+        assert fired[0] is False and m.mode is Mode.HANDOVER
+
+
+@given(states=st.lists(st.sampled_from(["WAIT", "GOTO", "LOITER", "HOVER", "ELEVATOR",
+                                        "TIMEOUT"]), max_size=12))
+def test_follow_ref_states_alone_never_give_control_outside_the_handover(states):
+    """Before the plan reaches the backseat maneuver, whatever DUNE's maneuver says (a stale
+    state from an earlier plan), the backseat does not steer."""
+    m = DuneModes(SCENARIO, HANDOVER_ID)
+    m.on_plan(1.0, running("dive"), 0.0, 0.0, 0.0)
+    for k, s in enumerate(states):
+        m.on_follow_ref(2.0 + k, s)
+    assert m.mode is Mode.DIVE and not m.steers()
