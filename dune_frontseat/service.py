@@ -16,6 +16,7 @@ import contextlib
 import json
 import math
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,7 @@ from sim_frontseat.record import FlightRecord
 from sim_frontseat.vehicle import Command, VehicleState
 
 NAV_PERIOD_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
+DEPTH_RATE_WINDOW_S = 1.0
 STATUS_PERIOD_S = 1.0
 WRITE_EVERY_WALL_S = 2.0  # the record on disk is at most this old
 REFERENCE_PERIOD_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
@@ -105,6 +107,7 @@ class DuneFrontseat(Service):
         self.envelope = Envelope(self.scenario.vehicle, self.payload.world)
         self.record = FlightRecord()
         self.nav: NavState | None = None
+        self._depths: deque[tuple[float, float]] = deque()  # (t_s, depth_m), the last second
         self.frame: LocalFrame | None = None
         self.setpoint: Setpoint | None = None
         self.dived = asyncio.Event()  # the survey plan has gone to DUNE: mission time runs
@@ -219,12 +222,21 @@ class DuneFrontseat(Service):
         north, east = self.frame.to_local(*fix.position())
         altitude = self.payload.altitude_m(north, east, fix.depth_m)
         nav = nav_state(fix, t, self.frame, altitude)
+        # The depth rate is DUNE's depth's own, over the last second: its vz is the body's
+        # velocity turned by its attitude, which near the surface said 0.3 m/s down while the
+        # depth went 0.1 m/s, and it spikes when the vehicle surfaces.
+        self._depths.append((t, fix.depth_m))
+        while len(self._depths) > 2 and t - self._depths[1][0] >= DEPTH_RATE_WINDOW_S:
+            self._depths.popleft()
+        t0, d0 = self._depths[0]
+        rate = (fix.depth_m - d0) / (t - t0) if t - t0 > 0.2 else 0.0
+        nav = nav.model_copy(update={"depth_rate_mps": rate})
         self.modes.on_depth(t, nav.depth_m)
         if self.nav is None or t >= self.nav.t_s + NAV_PERIOD_S - 1e-6:
             self.nav_out.put(nav)
             # A row in each second of mission time, the first fix of it.
             row = self.nav is None or math.floor(t) > math.floor(self.nav.t_s)
-            self.record.add(nav, row=row or self.modes.mode is Mode.ENDED)
+            self.record.add(nav, row=row)
             if abs(nav.depth_rate_mps) > self.scenario.vehicle.max_vertical_speed:
                 self.log.warning("vertical_speed_over", t_s=round(t, 2),
                                  depth_rate_mps=round(nav.depth_rate_mps, 3),

@@ -55,6 +55,10 @@ CONTROL_RETRY_MAX_S = 60.0  # doubled each time up to this
 # its queue: it was restarted. The lockstep keeps it within a step of the navigation, so a
 # path it was sent has long arrived by then.
 FOLLOWER_FORGOT_S = 5.0
+# A follower still heard on a path that our last replacement took away, this long after it
+# (mission s, and wall s: a hop on a loaded host), never got the replacement: it was cut off
+# from the bus meanwhile (stopped past its session's lease, and so its messages were lost).
+FOLLOWER_MISSED_WALL_S = 2.0
 # Asking the planner again cannot help with these.
 FINAL_PLAN_FAILURES = ("invalid_request", "goal_invalid")
 
@@ -170,6 +174,7 @@ class MissionCore:
         self.progress_along = 0.0
         self.progress_t_s: float | None = None  # mission time of the follower's last word
         self._sent_t_s: float | None = None  # mission time the last path was sent
+        self._sent_wall_s = 0.0  # and the wall time
         self._follower_epoch: str | None = None  # the follower's, as last heard
         self.want_control: str | None = None  # why control is to be asked back (None: it is not)
         self._control_asked_t: float | None = None  # mission s of the last request...
@@ -268,14 +273,26 @@ class MissionCore:
         if new:
             self.done_paths |= new
             self._mark_done()
-        self._check_follower(pr)
+        self._check_follower(pr, now)
         return self._advance(now)
 
-    def _check_follower(self, pr: PathProgress) -> None:
+    def _check_follower(self, pr: PathProgress, now: Now) -> None:
         """A restarted follower has lost its queue: the vehicle is taken back as after a loss
         of control, from where it is, with a fresh hold and the subareas planned again. It is
         known by a new epoch in its progress; from a follower that says none, by having
-        nothing to fly long after paths were sent that it never finished."""
+        nothing to fly long after paths were sent that it never finished. A follower still on
+        a path that was replaced long ago missed the replacement: the same."""
+        if (pr.path_id is not None and self._sent_t_s is not None
+                and pr.path_id not in {s.path_id for s in self.sent}
+                and pr.t_s >= self._sent_t_s + FOLLOWER_FORGOT_S
+                and now.wall_s >= self._sent_wall_s + FOLLOWER_MISSED_WALL_S
+                and not (self.lost or self.state.mission_done)):
+            self.log.warning("follower_missed_paths", flying=pr.path_id,
+                             sent=[x.path_id for x in self.sent][:5], t_s=pr.t_s)
+            self.lost = True
+            self.lost_at_s = pr.t_s
+            self.lost_why = "the follower missed the paths sent"
+            return
         if pr.epoch:
             before, self._follower_epoch = self._follower_epoch, pr.epoch
             if before is None or before == pr.epoch:
@@ -586,6 +603,7 @@ class MissionCore:
         self.sent.append(SentPath(path.path_id, path.length_m, kind))
         self.last_points = path.points
         self._sent_t_s = now.t_s
+        self._sent_wall_s = now.wall_s
         end, prev = path.points[-1], path.points[-2]
         self.tail = Pose(north_m=float(end[0]), east_m=float(end[1]), depth_m=float(end[2]),
                          heading_rad=math.atan2(end[1] - prev[1], end[0] - prev[0]) % (2 * math.pi))

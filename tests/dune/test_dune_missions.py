@@ -23,7 +23,7 @@ from schemas.files import load_yaml
 from schemas.frontseat import Mode
 from schemas.report import MissionReport
 from schemas.scenario import Scenario
-from tests.conftest import REPO, auv_command, child_env
+from tests.conftest import REPO, auv_command, child_env, free_port
 from tests.integration.runtime.mission.test_mission import check_mission
 
 pytestmark = [pytest.mark.dune, pytest.mark.timeout(900)]
@@ -35,8 +35,10 @@ MISSION_WALL_S = 720  # real time: about 7 minutes of mission, DUNE's start, the
 
 def start(tmp: Path) -> subprocess.Popen:
     return subprocess.Popen(
+        # Its own port, though in its own network: a launcher claims its endpoint on disk.
         auv_command("run", "--frontseat", "dune", "--scenario", str(SCENARIO_FILE),
-                    "--report", str(tmp / "report.json"), "--plot", str(tmp / "map.png")),
+                    "--report", str(tmp / "report.json"), "--plot", str(tmp / "map.png"),
+                    "--listen", f"tcp/127.0.0.1:{free_port()}"),
         cwd=REPO, env=child_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, start_new_session=True)
 

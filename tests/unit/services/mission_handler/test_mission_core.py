@@ -712,6 +712,40 @@ def test_control_lost_while_the_planner_is_away_is_taken_back_at_once():
     assert [m.kind for m in commands(heard(c, hold.path.path_id, 900.4))] == ["request_control"]
 
 
+@settings(max_examples=30, deadline=None)
+@given(after_s=st.floats(0.0, 30.0), wall_s=st.floats(0.0, 10.0))
+def test_a_follower_still_on_a_replaced_path_missed_it_and_is_sent_a_fresh_hold(after_s,
+                                                                                wall_s):
+    """Cut off from the bus for a while (stopped past its session's lease), the follower
+    never got the hold that replaced its paths: once that is clear (long after, in mission
+    and in wall time), it is taken back again; before, it may just be a hop behind."""
+    c, req = planning()
+    sent = fly_all(c, req, t=910.0)
+    out = c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER),
+                     now(t=950.0, mode=Mode.LOITER, n=40.0, e=50.0, wall=100.0))
+    (hold,) = [p for p in paths(out) if p.mode == "replace"]
+    old = sent[0].path.path_id
+    t = 950.0 + after_s
+    asked = asks(out)  # the take-back plans again from the vehicle
+    here = now(t=t, mode=Mode.LOITER, n=41.0, e=52.0, wall=100.0 + wall_s)
+    out = c.on_progress(PathProgress(t_s=t, path_id=old, along_m=1.0, length_m=50.0,
+                                     cross_track_m=0.0, queued=3), here)
+    for q in asked:  # a take-back waits for a question in flight
+        out += c.on_plan_reply(answer(q), here)
+    again = [p for p in paths(out) if p.mode == "replace"]
+    missed = after_s >= 5.0 and wall_s >= 2.0
+    assert bool(again) == missed
+    if missed:
+        assert again[0].path.path_id != hold.path.path_id
+        assert np.allclose(again[0].path.points[0][:2], (41.0, 52.0))  # from where it is now
+    # Heard on the hold it has: no such thing.
+    later = c.on_progress(PathProgress(t_s=t + 40.0, path_id=(again or [hold])[0].path.path_id,
+                                       along_m=1.0, length_m=50.0, cross_track_m=0.0,
+                                       queued=0),
+                          now(t=t + 40.0, mode=Mode.LOITER, wall=200.0))
+    assert not [p for p in paths(later) if p.mode == "replace"]
+
+
 def test_a_restarted_follower_is_known_by_its_new_epoch_at_once():
     c, req = planning()
     sent = fly_all(c, req, t=910.0)
