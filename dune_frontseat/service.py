@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import imcpy
+import numpy as np
 from pydantic import Field
 
 from dune_frontseat import dune, imc
@@ -29,6 +30,7 @@ from dune_frontseat.modes import DuneModes, PlanState
 from dune_frontseat.survey_plan import HANDOVER_ID, waypoints
 from dune_frontseat.translate import local_frame, nav_state, reference
 from runtime.clock import MasterClock
+from runtime.crew import wait_for_crew
 from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
@@ -44,7 +46,6 @@ from schemas.topics import (
     NAV,
     SETPOINT,
 )
-from sim_frontseat.crew import wait_for_crew
 from sim_frontseat.envelope import Envelope
 from sim_frontseat.pacing import TICK_PERIOD_WALL_S
 from sim_frontseat.params import VehicleRecordParams
@@ -53,7 +54,7 @@ from sim_frontseat.record import FlightRecord
 from sim_frontseat.vehicle import Command, VehicleState
 
 NAV_PERIOD_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
-DEPTH_RATE_WINDOW_S = 1.0
+DEPTH_RATE_WINDOW_S = 3.0
 STATUS_PERIOD_S = 1.0
 WRITE_EVERY_WALL_S = 2.0  # the record on disk is at most this old
 REFERENCE_PERIOD_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
@@ -107,7 +108,7 @@ class DuneFrontseat(Service):
         self.envelope = Envelope(self.scenario.vehicle, self.payload.world)
         self.record = FlightRecord()
         self.nav: NavState | None = None
-        self._depths: deque[tuple[float, float]] = deque()  # (t_s, depth_m), the last second
+        self._depths: deque[tuple[float, float]] = deque()  # (t_s, depth_m), the last seconds
         self.frame: LocalFrame | None = None
         self.setpoint: Setpoint | None = None
         self.dived = asyncio.Event()  # the survey plan has gone to DUNE: mission time runs
@@ -163,7 +164,8 @@ class DuneFrontseat(Service):
         except TimeoutError:
             raise RuntimeError(f"DUNE did not reach SERVICE with navigation within "
                                f"{p.start_timeout_s:g} s") from None
-        await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s, self.log)
+        await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s,
+                            TICK_PERIOD_WALL_S, self.log)
         assert self.frame is not None
         plan = imc.survey_plan(waypoints(self.scenario, self.frame),
                                self.scenario.frontseat.handover_deadline,
@@ -222,14 +224,19 @@ class DuneFrontseat(Service):
         north, east = self.frame.to_local(*fix.position())
         altitude = self.payload.altitude_m(north, east, fix.depth_m)
         nav = nav_state(fix, t, self.frame, altitude)
-        # The depth rate is DUNE's depth's own, over the last second: its vz is the body's
-        # velocity turned by its attitude, which near the surface said 0.3 m/s down while the
-        # depth went 0.1 m/s, and it spikes when the vehicle surfaces.
+        # The depth rate is DUNE's depth's own: the least-squares slope over the last few
+        # seconds. Its vz is the body's velocity turned by its attitude, which near the
+        # surface said 0.3 m/s down while the depth went 0.1 m/s and spikes as it surfaces;
+        # its depth itself jumps by a decimetre from one fix to the next, so that a one
+        # second difference read 0.36 m/s in a climb of 0.15.
         self._depths.append((t, fix.depth_m))
-        while len(self._depths) > 2 and t - self._depths[1][0] >= DEPTH_RATE_WINDOW_S:
+        while t - self._depths[0][0] > DEPTH_RATE_WINDOW_S:
             self._depths.popleft()
-        t0, d0 = self._depths[0]
-        rate = (fix.depth_m - d0) / (t - t0) if t - t0 > 0.2 else 0.0
+        ts = np.array([x[0] for x in self._depths])
+        ds = np.array([x[1] for x in self._depths])
+        spread = float(np.sum((ts - ts.mean()) ** 2))
+        rate = float(np.sum((ts - ts.mean()) * (ds - ds.mean())) / spread) if len(ts) > 4 \
+            and ts[-1] - ts[0] > 0.5 else 0.0
         nav = nav.model_copy(update={"depth_rate_mps": rate})
         self.modes.on_depth(t, nav.depth_m)
         if self.nav is None or t >= self.nav.t_s + NAV_PERIOD_S - 1e-6:

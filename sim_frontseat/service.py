@@ -21,6 +21,7 @@ from pydantic import Field
 
 from runtime.clock import SPEED_MAX, MasterClock
 from runtime.compute import ComputeWatch
+from runtime.crew import wait_for_crew
 from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
@@ -38,10 +39,9 @@ from schemas.topics import (
     NAV,
     SETPOINT,
 )
-from sim_frontseat.crew import wait_for_crew
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
-from sim_frontseat.pacing import UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
 from sim_frontseat.params import VehicleRecordParams
 from sim_frontseat.record import FlightRecord
 from sim_frontseat.simulation import Simulation
@@ -104,7 +104,8 @@ class SimFrontseat(Service):
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
         compute = self.ctx.subscribe(COMPUTE)
         self.ctx.ready()
-        await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s, self.log)
+        await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s,
+                            TICK_PERIOD_WALL_S, self.log)
         self.clock.rebase(0.0)
         self._started_wall = time.monotonic()
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,

@@ -291,7 +291,8 @@ class MissionCore:
                              sent=[x.path_id for x in self.sent][:5], t_s=pr.t_s)
             self.lost = True
             self.lost_at_s = pr.t_s
-            self.lost_why = "the follower missed the paths sent"
+            # Still taking control back: the reason for that stands.
+            self.lost_why = self.want_control or "the follower missed the paths sent"
             return
         if pr.epoch:
             before, self._follower_epoch = self._follower_epoch, pr.epoch

@@ -126,7 +126,8 @@ def test_dune_flies_the_survey_and_the_backseat_inspects_and_fills(tmp_path: Pat
     # The whole mission as ours is judged: completed, the handover met, the target found and
     # passed over at the clearance (within 2 m: DUNE's depth loop is its own), the gap filled
     # to 99 %, the vertical speed and altitude limits held on DUNE's own track.
-    check_mission(report, SCENARIO, tmp_path, clearance_tolerance_m=2.0)
+    # DUNE's depth jumps by a decimetre from fix to fix: the vertical speed over 3 s.
+    check_mission(report, SCENARIO, tmp_path, clearance_tolerance_m=2.0, rate_rows=3)
     log = list(events(run_log(tmp_path)))
     survey = [r for r in log if r.get("event") == "frontseat_event" and r.get("kind") in
               ("survey_done", "control_granted")]

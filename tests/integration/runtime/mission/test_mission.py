@@ -82,9 +82,10 @@ async def watched_auv_run(scenario: Path, report_file: Path) -> AsyncIterator[Wa
 
 
 def check_mission(report: MissionReport, scenario: Scenario, tmp: Path,
-                  clearance_tolerance_m: float = 1.0) -> None:
+                  clearance_tolerance_m: float = 1.0, rate_rows: int = 1) -> None:
     """Everything design 5 asks of a mission, against the scenario's ground truth; passed over
-    each target at the clearance within `clearance_tolerance_m`."""
+    each target at the clearance within `clearance_tolerance_m`; the vertical speed from the
+    trajectory's depths `rate_rows` rows apart (a frontseat whose depth is noisy needs more)."""
     v, ins = scenario.vehicle, scenario.inspection
     assert report.result == "completed", report.reason
     assert report.handover.met
@@ -94,7 +95,8 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path,
     traj = np.array([[r[0], r[1], r[2], r[3], r[4] if r[4] is not None else np.nan]
                      for r in report.trajectory])
     assert traj[0, 0] < 2.0 and np.all(np.diff(traj[:, 0]) <= 1.2)  # 1 Hz, from the dive
-    rate = np.abs(np.diff(traj[:, 3]) / np.diff(traj[:, 0]))
+    k = rate_rows
+    rate = np.abs((traj[k:, 3] - traj[:-k, 3]) / (traj[k:, 0] - traj[:-k, 0]))
     assert rate.max() <= v.max_vertical_speed + 1e-6
     assert report.limits.max_vertical_speed <= v.max_vertical_speed + 1e-9
     assert np.nanmin(traj[:, 4]) >= v.min_altitude
