@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import socket
 import subprocess
 from pathlib import Path
@@ -102,6 +103,15 @@ def write_config(scenario: Scenario, into: Path) -> tuple[Path, str]:
         # It dives from the surface at a fixed pitch of its own (10 degrees): no steeper.
         f"Pitch Angle At Surface = {min(max_pitch_deg(scenario), 10.0):.2f}\n")
     return into, name
+
+
+def instance(dune: Path, into: Path) -> Path:
+    """The binary, copied for one mission: DUNE keeps its plan database and logs beside its
+    binary (db/, log/), and two DUNEs on one database lock each other out."""
+    into.mkdir(parents=True, exist_ok=True)
+    own = into / dune.name
+    shutil.copy2(dune, own)
+    return own
 
 
 def command(dune: Path, config_dir: Path, name: str) -> list[str]:

@@ -121,6 +121,7 @@ class DuneFrontseat(Service):
         commands = self.ctx.subscribe(FRONTSEAT_COMMAND)
         run_dir = Path(p.run_dir)
         config_dir, config = dune.write_config(self.scenario, run_dir / "dune-etc")
+        binary = dune.instance(binary, run_dir / "dune-bin")
         log_path = run_dir / f"{self.scenario.name}.dune.log"
         with log_path.open("w") as dune_log:
             proc = await asyncio.create_subprocess_exec(

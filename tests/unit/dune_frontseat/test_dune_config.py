@@ -4,6 +4,7 @@ scenario's, and the directory DUNE is pointed at (no DUNE here)."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 from hypothesis import given
@@ -54,3 +55,15 @@ def test_a_missing_build_script_is_said_in_one_line(tmp_path: Path, monkeypatch)
         assert "\n" not in str(exc) and "build script" in str(exc)
     else:
         raise AssertionError("no error")
+
+
+def test_each_mission_runs_its_own_copy_so_that_its_database_and_logs_are_its_own(
+        tmp_path: Path):
+    built = tmp_path / "build" / "dune"
+    built.parent.mkdir()
+    built.write_bytes(b"\x7fELF pretend")
+    built.chmod(0o755)
+    a = dune.instance(built, tmp_path / "run-a" / "dune-bin")
+    b = dune.instance(built, tmp_path / "run-b" / "dune-bin")
+    assert a.parent != b.parent and a.read_bytes() == b.read_bytes() == built.read_bytes()
+    assert os.access(a, os.X_OK) and os.access(b, os.X_OK)
