@@ -20,6 +20,9 @@ from schemas.timeline import TimelineEntry
 DEPTH_REACHED_M = 0.5  # DIVE ends this close to the survey depth, as ours does
 SURFACED_M = 0.2
 FOLLOWING = frozenset({"GOTO", "LOITER", "HOVER", "ELEVATOR"})  # DUNE steers to a Reference
+# A request for control whose maneuver DUNE has not begun by then was refused (a plan that
+# DUNE would not start): the backseat may ask again.
+REQUEST_START_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,7 @@ class DuneModes:
     survey_end_s: float | None = None
     handover_deadline_s: float | None = None
     control_requested: str = ""  # in LOITER: why the backseat asked ("": it has not)
+    requested_at_s: float = 0.0
     maneuver_running: bool = False  # DUNE runs our FollowReference: references count
     refused: str = ""  # DUNE's latest word on why (a VehicleState error, a plan failure)
     plan: PlanState | None = None
@@ -121,6 +125,7 @@ class DuneModes:
             if self.control_requested:
                 return False  # asked already: the maneuver is on its way
             self.control_requested = reason or "control requested"
+            self.requested_at_s = t
             self.refused = ""
             self._event("control_requested", t, self.control_requested)
             return True
@@ -137,7 +142,13 @@ class DuneModes:
         return False
 
     def timer(self, t: float) -> bool:
-        """True once, when the mission timer runs out: the bridge stops DUNE's plan."""
+        """True once, when the mission timer runs out: the bridge stops DUNE's plan. Also
+        gives up a request for control that DUNE has not acted on."""
+        if (self.mode is Mode.LOITER and self.control_requested and not self.maneuver_running
+                and t - self.requested_at_s > REQUEST_START_S):
+            self.control_requested = ""
+            self._event("control_refused", t, f"DUNE did not start the backseat maneuver "
+                        f"within {REQUEST_START_S:g} s of the request")
         fs = self.scenario.frontseat
         if self.mode in (Mode.SURFACE, Mode.ENDED) or t < fs.mission_timeout:
             return False

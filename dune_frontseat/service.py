@@ -310,11 +310,15 @@ class DuneFrontseat(Service):
                 self.log.info("backseat_maneuver_restarted", reason=cmd.reason)
         elif cmd.kind == "mission_done":
             running = self.modes.maneuver_running
-            if self.modes.mission_done(t, cmd.reason) and running and self.nav and self.frame:
+            if not self.modes.mission_done(t, cmd.reason):
+                pass
+            elif running and self.nav and self.frame:
                 here = self.nav
                 end = Setpoint(t_s=t, heading_rad=here.heading_rad, depth_m=0.0, surge_mps=0.0)
                 self.link.send(imc.reference_message(
                     reference(here, end, self.frame, self.params.lookahead_m), done=True))
+            else:  # a maneuver asked for may still be starting: no more of it
+                self.link.send(imc.stop_plan(PLAN_REQUEST))
         self._flush_events()
 
     # -- what it says -----------------------------------------------------------------------------

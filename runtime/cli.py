@@ -11,6 +11,7 @@ import asyncio
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -214,10 +215,21 @@ def _in_private_network(args: argparse.Namespace) -> int | None:
         return _fail("auv run --frontseat dune: needs unshare and ip (util-linux, iproute2) "
                      "to give DUNE a private network")
     inner = [sys.executable, "-m", "runtime", *args.argv]
-    # unshare says in one line why it cannot (it needs root, or user namespaces).
-    return subprocess.run(["unshare", "-n", "sh", "-c", 'ip link set lo up && exec "$@"',
-                           "sh", *inner], check=False, env={**os.environ, NETNS_MARK: "1"}
-                          ).returncode
+    # unshare says in one line why it cannot (it needs root, or user namespaces). The run
+    # inside stops itself on the signals passed on here and writes its report: this process
+    # only waits for it, however long (subprocess.run would kill it a quarter second after
+    # Ctrl-C).
+    child = subprocess.Popen(["unshare", "-n", "sh", "-c", 'ip link set lo up && exec "$@"',
+                              "sh", *inner], env={**os.environ, NETNS_MARK: "1"})
+    stops = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    previous = {sig: signal.getsignal(sig) for sig in stops}
+    for sig in stops:  # passed on (a second Ctrl-C from the terminal is the same to it)
+        signal.signal(sig, lambda num, _frame: child.send_signal(num))
+    try:
+        return child.wait()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def cmd_run(args: argparse.Namespace) -> int:

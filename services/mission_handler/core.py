@@ -479,16 +479,24 @@ class MissionCore:
         """An inspection pass for each target no subarea has inspected or will (never one
         twice), flown next: the vehicle is near where it was found."""
         subs = self.state.subareas
-        # Pieces of one object, merged: its target is inspected if a piece was; a piece's
-        # pass not begun yet (not even being planned) is dropped, as the whole target's
-        # replaces it.
+        # Pieces of one object, merged: its target is inspected if a pass of any of them has
+        # begun (being planned, flown or done); else every pass not begun, each made from a
+        # piece's box, gives way to one made from the whole target's.
         joined = report.merged
         begun = self.job.sub if self.job else None
+
+        def group(ref_id: int) -> int:
+            return joined.get(ref_id, ref_id)
+
+        merged = set(joined) | set(joined.values())
+        covered = {group(s.ref_id) for s in subs if s.kind == "inspect" and s.ref_id in merged
+                   and (s is begun or s.status != "pending")}
         for k in [k for k, s in enumerate(subs) if s.kind == "inspect" and s is not begun
-                  and s.status == "pending" and s.ref_id in joined][::-1]:
-            self.log.info("target_merged", id=subs[k].ref_id, into=joined[subs[k].ref_id])
+                  and s.status == "pending" and s.ref_id in merged][::-1]:
+            self.log.info("target_merged", id=subs[k].ref_id, into=group(subs[k].ref_id),
+                          inspected=group(subs[k].ref_id) in covered)
             del subs[k]
-        known = {joined.get(s.ref_id, s.ref_id) for s in subs if s.kind == "inspect"}
+        known = {group(s.ref_id) for s in subs if s.kind == "inspect"}
         fresh = [t for t in report.targets if t.id not in known]
         if not fresh:
             return

@@ -122,3 +122,17 @@ def test_follow_ref_states_alone_never_give_control_outside_the_handover(states)
     for k, s in enumerate(states):
         m.on_follow_ref(2.0 + k, s)
     assert m.mode is Mode.DIVE and not m.steers()
+
+
+def test_a_request_dune_never_acts_on_is_given_up_so_the_backseat_may_ask_again():
+    m = at_handover()
+    m.on_follow_ref(201.0, "GOTO")
+    m.on_follow_ref(240.0, "TIMEOUT")
+    m.on_plan(240.1, ended("FAILURE"), 0.0, 0.0, 0.0)
+    m.take_events()
+    assert m.request_control(250.0, "plan ready")
+    m.timer(255.0)
+    assert m.control_requested and kinds(m) == ["control_requested"]
+    m.timer(261.0)  # DUNE never ran the maneuver asked for
+    assert not m.control_requested and kinds(m) == ["control_refused"]
+    assert m.request_control(262.0, "again")  # asked again: the maneuver is started again

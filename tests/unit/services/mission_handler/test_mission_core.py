@@ -27,6 +27,7 @@ from services.mission_handler.core import (
     SendPath,
 )
 from services.mission_handler.params import HandlerParams
+from services.mission_handler.subareas import inspection
 
 SPEC = MissionSpec()  # the paper's: 1.5 m/s, survey at 10 m
 
@@ -324,25 +325,27 @@ def test_a_target_found_during_the_fill_is_inspected_once_before_mission_done():
 
 
 def test_pieces_of_one_target_merged_by_the_detector_are_inspected_as_one():
-    c, _ = planning(targets=3, gaps=0)
+    c, _ = planning(targets=4, gaps=0)
     first = c.state.subareas[0].ref_id  # being planned
     rest = [s.ref_id for s in c.state.subareas[1:]]
-    # The detector finds that the target first asked about and another were one object; the
-    # third is unchanged.
+    whole = report(4, 0).targets
+    # The target first asked about and another were one object: the pass under way counts
+    # for it, and the piece's own is dropped.
     merged = {rest[0]: first}
-    kept = [t for t in report(3, 0).targets if t.id not in merged]
-    again = report(3, 0).model_copy(update={"seq": 1, "t_s": 950.0, "during": "inspection",
+    # Two others, neither begun, were one too: both passes (each from a piece's box) give way
+    # to one from the whole target's box.
+    merged[rest[2]] = rest[1]
+    grown = whole[rest[1]].model_copy(update={"size_m": (30.0, 12.0, 3.0)})
+    kept = [grown if t.id == rest[1] else t for t in whole if t.id not in merged]
+    again = report(4, 0).model_copy(update={"seq": 1, "t_s": 950.0, "during": "inspection",
                                             "targets": kept, "merged": merged})
     c.on_detection(again, now(t=950.0))
-    inspected = [s.ref_id for s in c.state.subareas if s.kind == "inspect"]
-    assert sorted(inspected) == sorted([first, rest[1]])  # the piece's pass dropped, none added
-    # And a piece whose pass is under way counts for the whole target: no second pass.
-    merged = {first: rest[1]}
-    kept = [t for t in kept if t.id != first]
-    later = again.model_copy(update={"seq": 2, "t_s": 960.0, "targets": kept,
-                                     "merged": merged})
-    c.on_detection(later, now(t=960.0))
-    assert sorted(s.ref_id for s in c.state.subareas if s.kind == "inspect") == sorted(inspected)
+    passes = {s.ref_id: s for s in c.state.subareas if s.kind == "inspect"}
+    assert sorted(passes) == sorted([first, rest[1]])
+    a, b = passes[rest[1]].lines[0]
+    piece = inspection(whole[rest[1]], SPEC).lines[0]
+    # along the whole target (16 m longer than the piece), not a piece
+    assert math.dist(a[:2], b[:2]) == pytest.approx(math.dist(*[p[:2] for p in piece]) + 16.0)
 
 
 def test_a_detector_that_does_not_answer_leaves_the_mission_to_end_with_what_it_has():
