@@ -79,27 +79,57 @@ def min_area_rect(ne: np.ndarray) -> Rect:
                 0.5 * float(np.linalg.norm(corners[2] - corners[1])))
 
 
-def grow_to_seabed(rect: Rect, lower_ne: np.ndarray, reach_m: float) -> Rect:
-    """Move each side of a cluster's rectangle halfway to the first lower sounding beyond it.
+def sampling_steps(ne: np.ndarray, rect: Rect, neighbours: int = 12) -> tuple[float, float]:
+    """How far apart a target's soundings fall along its rectangle's axes u and v, in m.
+
+    For each sounding, the nearest of its neighbours lying within 45 deg of the axis (either
+    way) gives a step along it; the median over the soundings is the step. A lattice of pings
+    a apart along track and beams b apart across it gives a along track and b across it, and
+    the spacing of the lattice's rows along a diagonal axis. inf where no neighbour lies that
+    way (a target seen as one line of soundings).
+    """
+    pts = np.asarray(ne, dtype=np.float64)
+    k = min(neighbours + 1, len(pts))
+    if k < 2:
+        return np.inf, np.inf
+    _, nearest = cKDTree(pts).query(pts, k=k)
+    d = pts[nearest[:, 1:]] - pts[:, None, :]  # (K, k-1, 2): to each neighbour
+    steps = []
+    for axis, other in ((rect.u, rect.v), (rect.v, rect.u)):
+        along, across = np.abs(d @ axis), np.abs(d @ other)
+        step = np.where((along > 1e-6) & (across <= along), along, np.inf).min(axis=1)
+        step = step[np.isfinite(step)]
+        steps.append(float(np.median(step)) if len(step) else np.inf)
+    return steps[0], steps[1]
+
+
+def grow_to_seabed(rect: Rect, lower_ne: np.ndarray, reach_m: float,
+                   step_u_m: float = np.inf, step_v_m: float = np.inf) -> Rect:
+    """Move each side of a cluster's rectangle halfway to where the target's edge may lie.
 
     The hull of a target's soundings falls short of its outline by up to one sounding spacing
-    on each side (0.75 m between pings at 1.5 m/s and 2 Hz, a third of a 2 m cylinder); the
-    true edge lies between the last sounding on the target and the first one off it (seabed,
-    or low on a wall), so the midpoint is the unbiased guess. Only those lower soundings that
-    face the middle half of the side and are nearer than reach_m count (towards its ends a
-    round object's outline has already turned away, and the seabed there lies right against
-    the rectangle); a side with none (an acoustic shadow) stays where it is.
+    on each side (0.75 m between pings at 1.5 m/s and 2 Hz, a third of a 2 m cylinder). The
+    true edge lies beyond the last sounding on the target, and before both the first one off
+    it (seabed, or low on a wall) and the place one step of the target's own sampling further
+    (step_u_m, step_v_m along the axes; see sampling_steps), where the next beam would have
+    hit the target had it gone on. The midpoint is the unbiased guess. The second bound
+    matters under the keel: a beam that just misses a tall target's edge falls to the seabed
+    well beyond it, so the first sounding off the target can lie two or three steps out.
+    Only those lower soundings that face the middle half of the side and are nearer than
+    reach_m count (towards its ends a round object's outline has already turned away, and the
+    seabed there lies right against the rectangle); a side with none (an acoustic shadow)
+    stays where it is.
     """
     rel = np.asarray(lower_ne, float) - rect.centre
     pu, pv = rel @ rect.u, rel @ rect.v
     grow = []
-    for p, q, half, half_q in ((pu, pv, rect.half_u, rect.half_v),
-                               (-pu, pv, rect.half_u, rect.half_v),
-                               (pv, pu, rect.half_v, rect.half_u),
-                               (-pv, pu, rect.half_v, rect.half_u)):
+    for p, q, half, half_q, step in ((pu, pv, rect.half_u, rect.half_v, step_u_m),
+                                     (-pu, pv, rect.half_u, rect.half_v, step_u_m),
+                                     (pv, pu, rect.half_v, rect.half_u, step_v_m),
+                                     (-pv, pu, rect.half_v, rect.half_u, step_v_m)):
         d = p - half
         facing = (d > 0) & (d < reach_m) & (np.abs(q) <= 0.5 * half_q)
-        grow.append(0.5 * float(d[facing].min()) if facing.any() else 0.0)
+        grow.append(0.5 * min(float(d[facing].min()), step) if facing.any() else 0.0)
     up, um, vp, vm = grow
     centre = rect.centre + 0.5 * (up - um) * rect.u + 0.5 * (vp - vm) * rect.v
     return Rect(centre, rect.u, rect.v, rect.half_u + 0.5 * (up + um),
@@ -182,12 +212,14 @@ def find_targets(
         # Half of a robust top height: the 90th percentile, not a noise spike.
         half = 0.5 * float(np.percentile(height_m[idx], 90))
         upper = idx[height_m[idx] >= half]
-        rect = min_area_rect(ne[upper if len(upper) >= 3 else idx])
+        boxed = ne[upper if len(upper) >= 3 else idx]
+        rect = min_area_rect(boxed)
         if surroundings is not None:
             near_ne, near_h = surroundings(
                 rect.centre, float(np.hypot(rect.half_u, rect.half_v)) + link_m
             )
-            rect = grow_to_seabed(rect, near_ne[near_h < half], link_m)
+            rect = grow_to_seabed(rect, near_ne[near_h < half], link_m,
+                                  *sampling_steps(boxed, rect))
         length, width, yaw = rect_size_yaw(rect)
         out.append(
             TargetBox(

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import shapely
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 from scipy.spatial import cKDTree
@@ -24,7 +24,12 @@ from schemas.geometry import contains
 from schemas.report import ReportGap, ReportTarget
 from services.detector import detect as detect_any
 from services.detector.gaps import find_gaps
-from services.detector.targets import min_area_rect, rect_size_yaw
+from services.detector.targets import (
+    grow_to_seabed,
+    min_area_rect,
+    rect_size_yaw,
+    sampling_steps,
+)
 from sim_frontseat.clouds import (
     BoxTarget,
     Cloud,
@@ -177,6 +182,15 @@ def test_the_papers_wreck_and_cylinder_are_found():
 
 @examples(40)
 @given(bed=beds, objects=targets(), noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
+# A 2.9 m box under the keel: the beams just past its top's edges fall to the seabed 0.53 m
+# beyond, two steps of its sampling, and halfway to them the box came out 3.02 m for 2.5.
+@example(bed=Seabed(depth=24.98, slope=(0.0, 0.0),
+                    hills=[Hill(center=(0.0019, 0.0086), height=1.0, sigma=34.84)],
+                    roughness=0.0),
+         objects=[BoxTarget(kind="box", center=(30.0, 35.0), size=(2.5, 2.5, 2.906), yaw=0.0),
+                  CylinderTarget(kind="cylinder", center=(32.43, 105.0), radius=1.25,
+                                 height=1.0)],
+         noise=0.02, seed=0)
 def test_every_target_a_metre_or_taller_is_found(bed, objects, noise, seed):
     cloud = survey(replace(PLAN, noise_m=noise), bed, objects, spikes=1e-4,
                    strays=10, seed=seed)
@@ -478,6 +492,37 @@ def test_the_minimum_area_rectangle_recovers_a_sampled_rectangle(length, ratio, 
     assert got_w == pytest.approx(width, rel=1e-6, abs=1e-6)
     assert rect.centre == pytest.approx([cn, ce], abs=1e-6)
     assert abs((got_yaw - y + np.pi / 2) % np.pi - np.pi / 2) < 1e-6
+
+
+@settings(max_examples=60, deadline=None)
+@given(a=st.floats(0.2, 1.5), b=st.floats(0.2, 1.5), rows=st.integers(4, 12),
+       cols=st.integers(4, 12), yaw=st.floats(0, 180), gaps=st.lists(st.floats(0.0, 3.0),
+                                                                      min_size=4, max_size=4))
+def test_a_side_grows_halfway_to_the_seabed_but_never_past_half_a_step(a, b, rows, cols, yaw,
+                                                                       gaps):
+    """Soundings on a lattice a apart along one axis and b along the other, with the first
+    seabed sounding `gap` beyond the last one on the target at each side: the side moves half
+    of whichever is nearer, the seabed or one step of the lattice."""
+    y = np.radians(yaw)
+    ax = np.array([np.cos(y), np.sin(y)])
+    ay = np.array([-np.sin(y), np.cos(y)])
+    i, j = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
+    local = np.column_stack([(i.ravel() - (rows - 1) / 2) * a, (j.ravel() - (cols - 1) / 2) * b])
+    pts = local[:, :1] * ax + local[:, 1:] * ay
+    rect = min_area_rect(pts)
+    step_u, step_v = sampling_steps(pts, rect)
+    # The rectangle's u is the lattice's x or y axis, either way round.
+    along_x = abs(rect.u @ ax) > 0.5
+    assert (step_u, step_v) == pytest.approx((a, b) if along_x else (b, a), rel=1e-6)
+    half_x, half_y = (rows - 1) / 2 * a, (cols - 1) / 2 * b
+    out = [half_x + 1e-3 + gaps[0], -(half_x + 1e-3 + gaps[1]),
+           half_y + 1e-3 + gaps[2], -(half_y + 1e-3 + gaps[3])]
+    lower = np.array([out[0] * ax, out[1] * ax, out[2] * ay, out[3] * ay])
+    grown = grow_to_seabed(rect, lower, reach_m=10.0, step_u_m=step_u, step_v_m=step_v)
+    want_x = half_x + 0.25 * (min(gaps[0] + 1e-3, a) + min(gaps[1] + 1e-3, a))
+    want_y = half_y + 0.25 * (min(gaps[2] + 1e-3, b) + min(gaps[3] + 1e-3, b))
+    got = (grown.half_u, grown.half_v) if along_x else (grown.half_v, grown.half_u)
+    assert got == pytest.approx((want_x, want_y), abs=1e-6)
 
 
 def test_points_in_a_line_get_a_rectangle_of_no_width_and_one_point_a_point():
