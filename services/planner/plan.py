@@ -104,14 +104,17 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
          obstacles: Sequence[Obstacle] = (), min_altitude: float = 0.0,
          max_depth: float | None = None, area: Sequence[Sequence[float]] | None = None,
          smooth: bool = True, margin: float = 2.0, min_depth: float = 0.0,
-         smooth_time_s: float = 2.0) -> PlanResult:
+         smooth_time_s: float | None = 2.0, iterations: int | None = None) -> PlanResult:
     """Plan a flyable 3D path from start to goal, each (north m, east m, depth m, heading deg).
 
     speed (m/s), min_turn_radius (m), max_vertical_speed (m/s): the vehicle. budget_s: wall
     time for the search; seed: its random generator. seabed: a BathymetryModel, a flat depth
     (m) or None (no seabed); min_altitude (m) above it. obstacles: boxes kept `margin` (m)
     away. max_depth, min_depth (m); area: polygon [[north, east], ...] the path stays in.
-    smooth: run the smoother (building and solving its program get at most smooth_time_s).
+    smooth: run the smoother (building and solving its program get at most smooth_time_s;
+    None: no time limit, IPOPT's iteration limit alone). iterations: instead of budget_s, the
+    search draws this many samples, however long it takes (the same path on any machine,
+    however busy: tests and benchmarks).
     Raises PlanError with reason invalid_request, start_invalid, goal_invalid or no_path.
     """
     started = time.perf_counter()
@@ -153,10 +156,13 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
     rrt = RRTStar(space, validity, s, g, lo, hi, np.random.default_rng(query.budget.seed),
                   check_step_m=CHECK_STEP_M)
     prepared = time.perf_counter()
-    solution = rrt.solve(query.budget.time_s)
+    if iterations is not None and not (isinstance(iterations, int) and iterations > 0):
+        raise PlanError(INVALID_REQUEST, "iterations must be a positive integer")
+    solution = rrt.solve(query.budget.time_s, iterations)
     searched = time.perf_counter()
     if solution is None:
-        raise PlanError(NO_PATH, f"no path found within {budget_s:g} s")
+        within = f"{budget_s:g} s" if iterations is None else f"{iterations} samples"
+        raise PlanError(NO_PATH, f"no path found within {within}")
     points = _polyline(rrt, solution)
     problems = smoothing.check_path(points, s, g, limits, validity)
     if problems:  # cannot happen for checked edges; refuse rather than return a bad path

@@ -215,15 +215,18 @@ class RRTStar:
     def is_optimal(self) -> bool:
         return self.goal_cost <= self.lower_bound_m * (1.0 + 1e-9) + 1e-9
 
-    def solve(self, budget_s: float) -> Solution | None:
-        """Search until the budget ends (or the path provably cannot be shortened)."""
+    def solve(self, budget_s: float, iterations: int | None = None) -> Solution | None:
+        """Search until the budget ends (or the path provably cannot be shortened). With
+        `iterations`, draw that many samples instead, however long they take: the same
+        answer on any machine, however busy (tests, benchmarks)."""
         started = time.perf_counter()
-        deadline = started + budget_s
+        deadline = started + budget_s if iterations is None else math.inf
+        most = math.inf if iterations is None else iterations
         t = self.tree
         iterations = 0
         # The straight Dubins-airplane path first: in open water it is the answer.
         self._try_goal(np.array([0]), deadline, started)
-        while not self.is_optimal() and time.perf_counter() < deadline:
+        while not self.is_optimal() and time.perf_counter() < deadline and iterations < most:
             iterations += 1
             x_rand = self.sample()
             if x_rand is None:

@@ -173,7 +173,7 @@ def _unwrapped_headings(ref: np.ndarray, start_rad: float, goal_rad: float):
 
 
 def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: MotionLimits,
-           validity: Validity, *, time_limit_s: float = 2.0) -> Smoothed:
+           validity: Validity, *, time_limit_s: float | None = 2.0) -> Smoothed:
     """Shorten and smooth a flyable polyline from start to goal.
 
     Decision variables: the inner points p_i (north, east, depth) of a polyline of N segments,
@@ -287,12 +287,14 @@ def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Moti
     opti.set_initial(ell, np.maximum(np.hypot(ref_d[:, 0], ref_d[:, 1]), MIN_SEGMENT_M)[None, :])
     # time_limit_s bounds the whole smoothing, so that a plan's reply is never later than the
     # search's budget plus this limit: IPOPT gets what the building has left of it.
+    # None: no limit but IPOPT's iterations (the same answer on any machine).
     built = time.perf_counter()
-    left_s = time_limit_s - (built - started)
+    left_s = math.inf if time_limit_s is None else time_limit_s - (built - started)
     if left_s < MIN_SOLVE_S:
         return Smoothed(None, f"building the program took {built - started:.2f} s of the "
                         f"{time_limit_s:g} s limit", built - started, 0.0)
-    opti.solver("ipopt", IPOPT_OPTIONS | {"ipopt.max_wall_time": float(left_s)})
+    opti.solver("ipopt", IPOPT_OPTIONS | ({} if math.isinf(left_s)
+                                          else {"ipopt.max_wall_time": float(left_s)}))
     try:
         sol = opti.solve()
     except RuntimeError:

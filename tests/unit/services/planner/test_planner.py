@@ -160,6 +160,11 @@ def hill_query(draw):
     return state(np.zeros(2)), state(dist * axis), seabed, min_alt
 
 
+# Searches that must find something (a path round a wall, over a hill) draw a fixed number
+# of samples rather than run for a time: what a second buys depends on how busy the machine
+# is, and a test of the path must not. About what 1 s of search draws on this machine, idle.
+SAMPLES = 300
+
 # -- properties -------------------------------------------------------------------------------
 
 @settings(max_examples=25, deadline=None)
@@ -178,8 +183,8 @@ def test_paths_over_hills_keep_their_altitude_over_the_true_seabed(query, seed):
     start, goal, seabed, min_alt = query
     # Half the mission's budget: flyable is owed at any budget (bench/planner.py measures
     # what the budget buys).
-    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=0.5, seed=seed, seabed=seabed,
-                  min_altitude=min_alt)
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=seed, seabed=seabed,
+                  min_altitude=min_alt, iterations=SAMPLES // 2)
     assert_flyable(result, start, goal, seabed=seabed, min_altitude=min_alt)
 
 
@@ -217,8 +222,8 @@ def obstacle_query(draw):
 @given(obstacle_query(), st.integers(0, 2**16))
 def test_paths_among_obstacles_hit_none(query, seed):
     start, goal, obstacles, seabed = query
-    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=0.5, seed=seed, seabed=seabed,
-                  min_altitude=3.0, obstacles=obstacles, margin=MARGIN)
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=seed, seabed=seabed,
+                  min_altitude=3.0, obstacles=obstacles, margin=MARGIN, iterations=SAMPLES // 2)
     assert_flyable(result, start, goal, seabed=seabed, min_altitude=3.0, obstacles=obstacles)
 
 
@@ -234,7 +239,7 @@ def test_fifty_free_space_queries_are_within_three_percent_of_the_optimum():
         start = (0.0, 0.0, 70.0 - dz / 2, math.degrees(rng.uniform(-math.pi, math.pi)))
         goal = (dist * math.cos(bearing), dist * math.sin(bearing), 70.0 + dz / 2,
                 math.degrees(rng.uniform(-math.pi, math.pi)))
-        result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=1.0, seed=i)
+        result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=i, iterations=SAMPLES)
         assert_flyable(result, start, goal)
         ratios.append(result.length / optimum(start, goal))
     assert statistics.median(ratios) <= 1.03
@@ -245,7 +250,8 @@ def test_smoothing_shortens_a_path_around_an_obstacle():
     wall = Obstacle(center_m=(150.0, 0.0), size_m=(10.0, 80.0), yaw_rad=0.0, top_depth_m=0.0,
                     bottom_depth_m=200.0)
     start, goal = (0.0, 0.0, 30.0, 0.0), (300.0, 0.0, 30.0, 0.0)
-    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=1.0, seed=3, obstacles=[wall])
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=3, obstacles=[wall],
+                  iterations=SAMPLES, smooth_time_s=None)
     assert_flyable(result, start, goal, obstacles=[wall])
     assert result.stage == "smoothed", result.note
     assert result.length < result.rrt_length
@@ -258,8 +264,8 @@ def test_a_smoothing_limit_spent_on_building_returns_the_search_path():
     wall = Obstacle(center_m=(150.0, 0.0), size_m=(10.0, 80.0), yaw_rad=0.0, top_depth_m=0.0,
                     bottom_depth_m=200.0)
     start, goal = (0.0, 0.0, 30.0, 0.0), (300.0, 0.0, 30.0, 0.0)
-    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=1.0, seed=3, obstacles=[wall],
-                  smooth_time_s=1e-6)
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=3, obstacles=[wall],
+                  smooth_time_s=1e-6, iterations=SAMPLES)
     assert result.stage == "rrt_star"
     assert "building" in result.note
     assert result.timings["smoothing_solve"] == 0.0
@@ -270,7 +276,8 @@ def test_a_path_stays_in_its_area():
     area = [(-20.0, -60.0), (320.0, -60.0), (320.0, 60.0), (200.0, 60.0), (200.0, 5.0),
             (100.0, 5.0), (100.0, 60.0), (-20.0, 60.0)]  # a U: the middle is cut out
     start, goal = (0.0, 30.0, 20.0, 0.0), (300.0, 30.0, 20.0, 0.0)  # the cut-out between
-    result = plan(start, goal, SPEED, RADIUS, VSPEED, budget_s=1.0, seed=1, area=area)
+    result = plan(start, goal, SPEED, RADIUS, VSPEED, seed=1, area=area, iterations=SAMPLES,
+                  smooth_time_s=None)
     assert_flyable(result, start, goal, area=area)
 
 
@@ -325,7 +332,7 @@ def test_without_smoothing_the_search_path_is_returned():
     wall = Obstacle(center_m=(150.0, 0.0), size_m=(10.0, 80.0), yaw_rad=0.0, top_depth_m=0.0,
                     bottom_depth_m=200.0)
     start, goal = (0.0, 0.0, 30.0, 0.0), (300.0, 0.0, 30.0, 0.0)
-    result = plan(start, goal, budget_s=1.0, obstacles=[wall], smooth=False)
+    result = plan(start, goal, obstacles=[wall], smooth=False, iterations=SAMPLES)
     assert result.stage == "rrt_star" and result.note
     assert_flyable(result, start, goal, obstacles=[wall])
 
