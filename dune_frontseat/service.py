@@ -45,12 +45,14 @@ from schemas.topics import (
     FRONTSEAT_STATUS,
     NAV,
     SETPOINT,
+    SURVEY_PLAN,
 )
 from sim_frontseat.envelope import Envelope
 from sim_frontseat.pacing import TICK_PERIOD_WALL_S
 from sim_frontseat.params import VehicleRecordParams
 from sim_frontseat.payload.payload import Payload
 from sim_frontseat.record import FlightRecord
+from sim_frontseat.survey import survey_plan
 from sim_frontseat.vehicle import Command, VehicleState
 
 NAV_PERIOD_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
@@ -84,7 +86,7 @@ class DuneFrontseat(Service):
     Params = DuneParams
     owns_clock = True
     reads = (SETPOINT, FRONTSEAT_COMMAND)
-    writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT)
+    writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, SURVEY_PLAN)
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
@@ -168,6 +170,9 @@ class DuneFrontseat(Service):
         await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s,
                             TICK_PERIOD_WALL_S, self.log)
         assert self.frame is not None
+        # DUNE's own geodetic frame, the scenario's origin or else where DUNE starts.
+        self.ctx.publisher(SURVEY_PLAN).put(survey_plan(self.scenario).model_copy(
+            update={"origin_rad": (self.frame.lat_rad, self.frame.lon_rad)}))
         plan = imc.survey_plan(waypoints(self.scenario, self.frame),
                                self.scenario.frontseat.handover_deadline,
                                self.scenario.frontseat.loiter_radius)

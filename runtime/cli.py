@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import ipaddress
 import json
 import os
 import shutil
@@ -234,6 +235,8 @@ def _in_private_network(args: argparse.Namespace) -> int | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from runtime.mission.run import DEFAULT_LAUNCH_DUNE, DEFAULT_SCENARIO, run_mission
+    if args.scene and not args.record:
+        return _fail("--scene: goes with --record FILE.mcap")
     speed = args.speed
     launch_file = args.launch
     if args.frontseat == "dune":
@@ -255,7 +258,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             report_file=Path(args.report) if args.report else None,
             plot_file=Path(args.plot) if args.plot else None,
             log_file=Path(args.log) if args.log else None,
-            record_file=Path(args.record) if args.record else None,
+            record_file=Path(args.record) if args.record else None, record_scene=args.scene,
             tls=tls, **({"launch_file": Path(launch_file)} if launch_file else {})))
     except FileError as exc:
         return _fail(str(exc))
@@ -279,6 +282,39 @@ def cmd_monitor(args: argparse.Namespace) -> int:
     return asyncio.run(serve(cls, params, config))
 
 
+def cmd_foxglove(args: argparse.Namespace) -> int:
+    from runtime import plugins
+    from runtime.runner import ServiceConfig, serve
+
+    if not (_loopback_host(args.host) or args.expose):
+        return _fail(f"--host {args.host}: serves the vehicle's data beyond this machine; "
+                     f"add --expose if that is meant")
+    if bool(args.ws_tls_cert) != bool(args.ws_tls_key):
+        return _fail("--ws-tls-cert and --ws-tls-key go together")
+    for flag, path in (("--ws-tls-cert", args.ws_tls_cert), ("--ws-tls-key", args.ws_tls_key)):
+        if path and not os.access(path, os.R_OK):
+            return _fail(f"{flag} {path}: cannot read it")
+    cls = plugins.load("foxglove")
+    try:
+        bus = _client(args, "monitor")
+    except FileError as exc:
+        return _fail(str(exc))
+    params = cls.Params.model_validate({"host": args.host, "port": args.port,
+                                        "tls_cert": args.ws_tls_cert, "tls_key": args.ws_tls_key})
+    config = ServiceConfig(name="foxglove", vehicle=args.vehicle, bus=bus, clock="wall",
+                           log_level=args.log_level)
+    return asyncio.run(serve(cls, params, config))
+
+
+def _loopback_host(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it resolves to who knows where
+        return False
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     from runtime import plugins
     from runtime.runner import ServiceConfig, serve
@@ -290,11 +326,12 @@ def cmd_record(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     config = ServiceConfig(name=args.instance, vehicle=args.vehicle, clock="wall", bus=bus,
                            log_level=args.log_level)
-    return asyncio.run(serve(cls, cls.Params(out=args.out), config))
+    return asyncio.run(serve(cls, cls.Params(out=args.out, foxglove=args.scene), config))
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from runtime.bus import Bus, BusConfig, BusError
+    from runtime.launch import local_connect
     from runtime.tools.replay import replay
 
     if args.speed <= 0:
@@ -320,7 +357,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bus = await Bus.open(config, args.vehicle)
         except BusError as exc:
             return _fail(str(exc), 3)
+        bridge = None
         try:
+            if args.foxglove is not None:
+                bridge = await _foxglove_beside(args, args.connect[0] if args.connect
+                                                else local_connect(listen)[0])
             missing = await bus.wait_for_presence(args.wait_for or [], args.wait_timeout)
             if missing:
                 print(f"auv replay: not up after {args.wait_timeout:g} s: {', '.join(missing)}",
@@ -328,14 +369,63 @@ def cmd_replay(args: argparse.Namespace) -> int:
             n = await replay(bus, args.file, speed=args.speed)
             await asyncio.sleep(0.5)  # let the last messages leave before the session closes
             print(f"replayed {n} messages from {args.file}", file=sys.stderr)
+            if bridge is not None:
+                print(f"serving the last of it on ws://127.0.0.1:{args.foxglove} until Ctrl-C",
+                      file=sys.stderr)
+                await _until_stopped(bridge)
             return 0
         finally:
+            if bridge is not None and bridge.returncode is None:
+                bridge.send_signal(signal.SIGINT)
+                await bridge.wait()
             await bus.close()
 
     try:
         return asyncio.run(go())
     except FileError as exc:
         return _fail(str(exc))
+
+
+async def _foxglove_beside(args: argparse.Namespace, endpoint: str) -> asyncio.subprocess.Process:
+    """`auv foxglove` on the router the replay publishes to, serving before the replay starts
+    (it subscribes before it listens, and says so in its log). Its later log lines are
+    passed on to stderr when they are warnings or errors."""
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "runtime", "foxglove", "--connect", endpoint, "--vehicle",
+        args.vehicle, "--port", str(args.foxglove), "--log-level", "info",
+        *(("--credentials", args.credentials) if args.credentials else ()),
+        stderr=asyncio.subprocess.PIPE)  # where its log goes
+    assert proc.stderr is not None
+    async for line in proc.stderr:
+        if b'"foxglove_serving"' in line:
+            break
+        if b'"level":"error"' in line:
+            sys.stderr.write(line.decode(errors="replace"))
+    else:
+        await proc.wait()
+        raise FileError(f"auv foxglove beside the replay ended at once (exit {proc.returncode})")
+    return proc
+
+
+async def _until_stopped(bridge: asyncio.subprocess.Process) -> None:
+    """Until Ctrl-C (or SIGTERM), or until the bridge ends; its log meanwhile, as above."""
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, stop.set)
+
+    async def relay() -> None:
+        assert bridge.stderr is not None
+        async for line in bridge.stderr:
+            if b'"level":"warning"' in line or b'"level":"error"' in line:
+                sys.stderr.write(line.decode(errors="replace"))
+
+    async with asyncio.TaskGroup() as tg:
+        relaying = tg.create_task(relay())
+        stopped = tg.create_task(stop.wait())
+        await asyncio.wait([relaying, stopped], return_when=asyncio.FIRST_COMPLETED)
+        relaying.cancel()
+        stopped.cancel()
 
 
 def cmd_topics(args: argparse.Namespace) -> int:
@@ -401,6 +491,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help=f"where the router listens, repeatable (default {DEFAULT_ENDPOINT})")
     r.add_argument("--record", metavar="FILE.mcap", help="record every message into MCAP")
+    r.add_argument("--scene", action="store_true",
+                   help="with --record: also record the scene in Foxglove's schemas (its 3D "
+                        "and Map panels open the recording as `auv foxglove` shows it live)")
     r.add_argument("--launch", metavar="FILE", help="the vehicle's services and their settings "
                    "(default launch/default.yaml, or launch/dune.yaml with --frontseat dune)")
     r.add_argument("--frontseat", choices=["sim", "dune"], default="sim",
@@ -475,10 +568,32 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
     m.set_defaults(func=cmd_monitor)
 
+    fx = sub.add_parser("foxglove", help="serve the vehicle, read-only, to Foxglove or "
+                        "Lichtblick over the Foxglove WebSocket protocol")
+    fx.add_argument("--connect", metavar="ENDPOINT",
+                    help=f"the vehicle's router (default {DEFAULT_ENDPOINT})")
+    fx.add_argument("--vehicle", default="auv1")
+    fx.add_argument("--port", type=int, default=8765, help="the WebSocket's port (default 8765)")
+    fx.add_argument("--host", default="127.0.0.1",
+                    help="where the WebSocket listens (default 127.0.0.1: this machine only)")
+    fx.add_argument("--expose", action="store_true",
+                    help="with a --host other than loopback: yes, serve the network")
+    fx.add_argument("--ws-tls-cert", metavar="PEM", help="serve wss:// with this certificate")
+    fx.add_argument("--ws-tls-key", metavar="PEM", help="its private key")
+    fx.add_argument("--credentials", metavar="FILE",
+                    help="the router's credentials file (default: the one its launcher wrote "
+                         "on this machine for that endpoint); the monitor's identity is used")
+    fx.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
+    fx.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
+    fx.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    fx.set_defaults(func=cmd_foxglove)
+
     rc = sub.add_parser("record", help="every message on the vehicle's topics into MCAP")
     rc.add_argument("--out", required=True, metavar="FILE.mcap")
     rc.add_argument("--connect", metavar="ENDPOINT", help=f"default {DEFAULT_ENDPOINT}")
     rc.add_argument("--vehicle", default="auv1")
+    rc.add_argument("--scene", action="store_true",
+                    help="also record the scene in Foxglove's schemas (3D and Map panels)")
     rc.add_argument("--name", dest="instance", default="recorder",
                     help="its instance name (default recorder)")
     rc.add_argument("--credentials", metavar="FILE")
@@ -500,6 +615,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="start once this service is up; repeatable")
     rp.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
     rp.add_argument("--credentials", metavar="FILE")
+    rp.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+                    help="also serve it to Foxglove on ws://127.0.0.1:PORT (default 8765), "
+                         "and keep serving its last state until Ctrl-C")
     rp.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))
     rp.set_defaults(func=cmd_replay)
 

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from schemas.base import Message
+from schemas.base import Message, Model
 
 
 class Mode(StrEnum):
@@ -96,3 +96,24 @@ class FrontseatCommand(Message):
     t_s: float = Field(ge=0, description="mission time when sent, s")
     kind: Literal["request_control", "mission_done"]
     reason: str = Field(default="", max_length=500)
+
+
+class SurveyLane(Model):
+    """One lane piece of the programmed survey, in the order flown."""
+
+    lane: int = Field(ge=0, description="its lane number (skip_lanes counts these)")
+    start_m: tuple[float, float] = Field(description="[north, east] where it begins, m")
+    end_m: tuple[float, float]
+
+
+class SurveyPlan(Message):
+    """What the frontseat is programmed to fly before the backseat's turn: published once,
+    kept for late listeners (a map, a remote operator)."""
+
+    area_m: list[tuple[float, float]] = Field(min_length=3, description="polygon, [north, east]")
+    depth_m: float = Field(gt=0)
+    start_m: tuple[float, float] = Field(description="[north, east] where the vehicle dives")
+    lanes: list[SurveyLane] = Field(min_length=1)
+    origin_rad: tuple[float, float] | None = Field(
+        default=None, description="[lat, lon] (WGS84, radians) of north = east = 0; None: "
+        "the mission has no geodetic origin")

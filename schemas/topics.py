@@ -10,7 +10,7 @@ from __future__ import annotations
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
 from schemas.detection import DetectionReport, DetectRequest
-from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus
+from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, SurveyPlan
 from schemas.mission import MissionStatus
 from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState, Setpoint
@@ -42,6 +42,10 @@ FRONTSEAT_EVENT = Topic(
 FRONTSEAT_COMMAND = Topic(
     "frontseat_command", "auv/{vehicle}/frontseat/command", "request control, mission done",
     FrontseatCommand, Policy.LOSSLESS, capacity=64,
+)
+SURVEY_PLAN = Topic(
+    "survey_plan", "auv/{vehicle}/frontseat/survey", "the programmed survey: area, lanes, origin",
+    SurveyPlan, Policy.LATEST, capacity=1, retained=1,
 )
 # The newest pings are kept by the publisher (some 3 MB), so that a detector restarted
 # mid-mission gets those sent while it was down (its spool has the rest).
@@ -79,7 +83,8 @@ PLAN = QueryTopic(
 TOPICS: dict[str, Topic] = {
     t.name: t
     for t in (
-        CLOCK, NAV, SETPOINT, FRONTSEAT_STATUS, FRONTSEAT_EVENT, FRONTSEAT_COMMAND, MULTIBEAM,
+        CLOCK, NAV, SETPOINT, FRONTSEAT_STATUS, FRONTSEAT_EVENT, FRONTSEAT_COMMAND, SURVEY_PLAN,
+        MULTIBEAM,
         DETECTION, BATHYMETRY, FOLLOW_PATH, PATH_PROGRESS, MISSION_STATUS, HEALTH, LOG,
         COMPUTE,
     )

@@ -38,6 +38,7 @@ from schemas.topics import (
     MULTIBEAM,
     NAV,
     SETPOINT,
+    SURVEY_PLAN,
 )
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
@@ -45,6 +46,7 @@ from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPa
 from sim_frontseat.params import VehicleRecordParams
 from sim_frontseat.record import FlightRecord
 from sim_frontseat.simulation import Simulation
+from sim_frontseat.survey import survey_plan
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
 STATUS_PERIOD_S = 1.0  # mission time
@@ -78,7 +80,7 @@ class SimFrontseat(Service):
     Params = FrontseatParams
     owns_clock = True
     reads = (SETPOINT, FRONTSEAT_COMMAND, COMPUTE)
-    writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, MULTIBEAM)
+    writes = (CLOCK, NAV, FRONTSEAT_STATUS, FRONTSEAT_EVENT, MULTIBEAM, SURVEY_PLAN)
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
@@ -106,6 +108,8 @@ class SimFrontseat(Service):
         self.ctx.ready()
         await wait_for_crew(self.ctx, self.clock, p.wait_for, p.wait_timeout_s,
                             TICK_PERIOD_WALL_S, self.log)
+        # Once the crew listens, so that even a raw listener (a recorder) has it at the dive.
+        self.ctx.publisher(SURVEY_PLAN).put(survey_plan(scenario))
         self.clock.rebase(0.0)
         self._started_wall = time.monotonic()
         self.log.info("frontseat_start", scenario=scenario.name, speed=self.params.speed,

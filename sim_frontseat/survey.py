@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.frontseat import SurveyLane, SurveyPlan
 from schemas.scenario import Scenario
 
 Point = tuple[float, float]
@@ -92,3 +93,14 @@ def survey_legs(scenario: Scenario) -> list[Leg]:
     if not legs:
         raise ValueError("the survey has no lane inside the area")
     return [Leg(scenario.start, legs[0].start, "dive"), *legs]
+
+
+def survey_plan(scenario: Scenario) -> SurveyPlan:
+    """The programmed survey as the frontseat announces it: its area, depth and lanes."""
+    lanes = [SurveyLane(lane=leg.lane, start_m=leg.start, end_m=leg.end)
+             for leg in survey_legs(scenario) if leg.kind == "lane" and leg.lane is not None]
+    origin = scenario.origin
+    return SurveyPlan(
+        area_m=list(scenario.survey.area), depth_m=scenario.survey.depth, start_m=scenario.start,
+        lanes=lanes,
+        origin_rad=None if origin is None else (math.radians(origin[0]), math.radians(origin[1])))

@@ -40,8 +40,10 @@ def configure_services(launch: LaunchFile, setup: MissionSetup) -> LaunchFile:
     return launch.model_copy(update={"services": services})
 
 
-def with_recorder(launch: LaunchFile, record_file: Path) -> LaunchFile:
-    """One more service, started first and stopped last, so it hears the whole mission."""
+def with_recorder(launch: LaunchFile, record_file: Path, scene: bool = False) -> LaunchFile:
+    """One more service, started first and stopped last, so it hears the whole mission;
+    `scene`: it also writes the scene for Foxglove."""
     recorder = ServiceSpec(name="recorder", service="recorder",
-                           params={"out": str(record_file.resolve())}, restart="never")
+                           params={"out": str(record_file.resolve()), "foxglove": scene},
+                           restart="never")
     return launch.model_copy(update={"services": [recorder, *launch.services]})

@@ -152,7 +152,8 @@ def new_run_dir(out_dir: Path, scenario: str) -> tuple[str, Path]:
 async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                       report_file: Path | None,
                       plot_file: Path | None, log_file: Path | None,
-                      record_file: Path | None = None, tls: TlsFiles | None = None,
+                      record_file: Path | None = None, record_scene: bool = False,
+                      tls: TlsFiles | None = None,
                       launch_file: Path = DEFAULT_LAUNCH,
                       out: IO[str] = sys.stdout) -> int:
     log = structlog.get_logger("run")
@@ -175,7 +176,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                   f"{len(left['files'])} password file(s)\n")
     mission_id, run_dir = new_run_dir(out_dir, scenario.name)
     if record_file is not None:
-        launch = with_recorder(launch, record_file)
+        launch = with_recorder(launch, record_file, scene=record_scene)
     setup = mission_setup(launch, scenario, scenario_file, speed, run_dir, mission_id)
     try:
         launch = configure_services(launch, setup)

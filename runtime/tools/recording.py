@@ -23,6 +23,7 @@ from mcap.writer import CompressionType, Writer
 
 from runtime.codec import encoding_of
 from schemas.files import FileError
+from schemas.foxglove import FoxgloveMessage, json_schema
 from schemas.topics import TOPICS, Topic
 
 PROFILE = "auv-backseat"
@@ -78,11 +79,29 @@ class McapRecorder:
 
     def add(self, key: str, topic: Topic, payload: bytes, log_time_ns: int | None = None) -> None:
         t = time.time_ns() if log_time_ns is None else log_time_ns
-        seq = self._seq.get(key, 0)
-        self._seq[key] = seq + 1
-        self._writer.add_message(channel_id=self._channel(key, topic), log_time=t, data=payload,
-                                 publish_time=t, sequence=seq)
+        self._write(self._channel(key, topic), key, payload, t)
+
+    def _write(self, cid: int, channel: str, payload: bytes, t_ns: int) -> None:
+        seq = self._seq.get(channel, 0)
+        self._seq[channel] = seq + 1
+        self._writer.add_message(channel_id=cid, log_time=t_ns, data=payload, publish_time=t_ns,
+                                 sequence=seq)
         self.messages += 1
+
+    def add_foxglove(self, channel: str, msg: FoxgloveMessage, log_time_ns: int) -> None:
+        """A message of the drawn scene (runtime/tools/scene.py), on a channel of its own
+        beside the vehicle's keys, in Foxglove's JSON encoding."""
+        cid = self._channels.get(channel)
+        if cid is None:
+            kind = type(msg)
+            sid = self._schemas.get(kind.SCHEMA_NAME)
+            if sid is None:
+                sid = self._schemas[kind.SCHEMA_NAME] = self._writer.register_schema(
+                    name=kind.SCHEMA_NAME, encoding="jsonschema",
+                    data=json.dumps(json_schema(kind)).encode())
+            cid = self._channels[channel] = self._writer.register_channel(
+                topic=channel, message_encoding="json", schema_id=sid)
+        self._write(cid, channel, msg.model_dump_json().encode(), log_time_ns)
 
     def close(self) -> None:
         self._writer.finish()

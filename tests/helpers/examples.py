@@ -11,7 +11,14 @@ from schemas.bathymetry import BathymetryModel
 from schemas.clock import ClockTick
 from schemas.compute import ComputeState
 from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
-from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, Mode
+from schemas.frontseat import (
+    FrontseatCommand,
+    FrontseatEvent,
+    FrontseatStatus,
+    Mode,
+    SurveyLane,
+    SurveyPlan,
+)
 from schemas.health import Health, TopicCounters
 from schemas.log import LogRecord
 from schemas.mission import MissionStatus, Phase
@@ -57,6 +64,11 @@ EXAMPLES: dict[type[Message], Callable[[], Message]] = {
         t_s=899.0, kind="handover", mode=Mode.HANDOVER, previous_mode=Mode.SURVEY,
         reason="survey done", deadline_s=909.0, survey_depth_m=10.0, survey_speed_mps=1.5,
     ),
+    SurveyPlan: lambda: SurveyPlan(
+        area_m=[(0.0, 0.0), (0.0, 400.0), (300.0, 400.0), (300.0, 0.0)], depth_m=10.0,
+        start_m=(-30.0, 0.0), origin_rad=(0.7188, -0.1519),
+        lanes=[SurveyLane(lane=0, start_m=(-30.0, 28.5), end_m=(330.0, 28.5)),
+               SurveyLane(lane=2, start_m=(330.0, 168.5), end_m=(-30.0, 168.5))]),
     FrontseatCommand: lambda: FrontseatCommand(t_s=950.0, kind="mission_done", reason="all done"),
     MultibeamPing: lambda: MultibeamPing(
         t_s=44.5, seq=89, north_m=10.0, east_m=20.0, depth_m=10.0, heading_rad=0.3,

@@ -16,7 +16,7 @@ from schemas.nav import Setpoint
 from schemas.scenario import Scenario, VehicleSpec
 from sim_frontseat.multibeam import MultibeamSonar
 from sim_frontseat.simulation import Simulation
-from sim_frontseat.survey import lane_pieces, survey_legs
+from sim_frontseat.survey import lane_pieces, survey_legs, survey_plan
 from sim_frontseat.vehicle import Command, Vehicle, VehicleState
 from sim_frontseat.world import World
 
@@ -296,3 +296,26 @@ def test_frontseat_deadline_timeout_request_and_mission_timer_without_a_bus():
     assert sim.frontseat.timeline[-2].t == pytest.approx(400.0, abs=0.15)
     legs = survey_legs(sc)
     assert [leg.kind for leg in legs] == ["dive", "lane"]
+
+
+@settings(max_examples=30, deadline=None)
+@given(heading=st.floats(0, 180), skip=st.sets(st.integers(0, 6), max_size=2),
+       origin=st.one_of(st.none(), st.tuples(st.floats(-80, 80), st.floats(-179, 179))))
+def test_the_announced_survey_is_the_one_flown(heading, skip, origin):
+    """What the frontseat tells listeners (a map): the lanes it flies, in its order, inside
+    the area, none of those skipped, and the origin in radians."""
+    sc = Scenario.model_validate({
+        "survey": {"area": [[0, 0], [0, 300], [200, 300], [200, 0]], "lane_spacing": 50.0,
+                   "lane_heading": heading, "skip_lanes": sorted(skip)},
+        "origin": origin})
+    flown = [leg for leg in survey_legs(sc) if leg.kind == "lane"]
+    plan = survey_plan(sc)
+    assert [(ln.lane, ln.start_m, ln.end_m) for ln in plan.lanes] == [
+        (leg.lane, leg.start, leg.end) for leg in flown]
+    assert not {ln.lane for ln in plan.lanes} & skip
+    assert plan.area_m == [tuple(p) for p in sc.survey.area] and plan.depth_m == sc.survey.depth
+    if origin is None:
+        assert plan.origin_rad is None
+    else:
+        assert plan.origin_rad == pytest.approx((math.radians(origin[0]),
+                                                 math.radians(origin[1])))

@@ -1,0 +1,1 @@
+"""The Foxglove bridge: the live vehicle in Foxglove or Lichtblick."""

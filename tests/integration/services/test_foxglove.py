@@ -1,0 +1,244 @@
+"""The Foxglove bridge on a live mission, seen through an independent client of the Foxglove
+WebSocket protocol; the scene recorded beside the raw messages, checked against Foxglove's
+published schemas; and a recording served again."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import signal
+import subprocess
+from pathlib import Path
+
+import pytest
+import websockets
+import yaml
+from mcap.reader import make_reader
+
+from runtime import cli
+from runtime.bus import Bus, BusConfig
+from runtime.tools import scene as sc
+from schemas.detection import DetectionReport
+from schemas.foxglove import SceneUpdate
+from schemas.geodesy import LocalFrame
+from schemas.nav import NavState, Setpoint
+from schemas.report import MissionReport
+from schemas.topics import DETECTION, NAV, SETPOINT, Policy
+from tests.conftest import REPO, Processes, auv_command, child_env, free_port, join_vehicle
+from tests.helpers import foxglove_schemas
+from tests.helpers.foxglove_ws import SUBPROTOCOL, FoxgloveClient
+from tests.helpers.scene_messages import every_message_type
+
+pytestmark = pytest.mark.timeout(300)
+
+ORIGIN = (41.185, -8.7062)
+WATCHED = {  # two short lanes and one box, as in the monitor's tests, with a geodetic origin
+    "name": "watched", "seed": 4, "start": [-40.0, 30.0], "origin": list(ORIGIN),
+    "seabed": {"depth": 30.0},
+    "targets": [{"kind": "box", "center": [40.0, 30.0], "size": [8.0, 4.0, 2.0], "yaw": 0.0}],
+    "survey": {"area": [[0, 0], [0, 60], [80, 60], [80, 0]], "depth": 8.0,
+               "lane_spacing": 60.0},
+    "frontseat": {"handover_deadline": 5.0, "mission_timeout": 1500.0},
+    "inspection": {"target_clearance": 10.0},
+}
+LIVE = [sc.DETECTION, sc.POSE, sc.FIX, sc.NAV_PLOT, sc.SURVEY, sc.TF, sc.SEABED]
+
+
+def cubes_of(update: dict) -> dict[int, tuple[float, float]]:
+    return {int(e["id"].split(":")[1]): (e["cubes"][0]["pose"]["position"]["x"],
+                                          e["cubes"][0]["pose"]["position"]["y"])
+            for e in update["entities"] if e["id"].startswith("target:")}
+
+
+def targets_of(report: DetectionReport) -> dict[int, tuple[float, float]]:
+    return {t.id: tuple(t.center_m) for t in report.targets}
+
+
+def stop(proc: subprocess.Popen, within_s: float = 20.0) -> int:
+    proc.send_signal(signal.SIGINT)
+    return proc.wait(within_s)
+
+
+async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
+                                                                 procs: Processes):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    scenario = tmp_path / "watched.yaml"
+    scenario.write_text(yaml.safe_dump(WATCHED))
+    recording, report_file = tmp_path / "mission.mcap", tmp_path / "report.json"
+    run = procs.start("run", "--scenario", str(scenario), "--speed", "25", "--listen", endpoint,
+                      "--report", str(report_file), "--record", str(recording), "--scene",
+                      name="run")
+    watcher = await join_vehicle(endpoint, "monitor", within_s=120)
+    crew = await join_vehicle(endpoint, "service")
+    client = slow = None
+    try:
+        reports = watcher.subscribe(DETECTION)
+        navs = watcher.subscribe(NAV, policy=Policy.LOSSLESS, capacity=100_000)
+        seen: dict[float, NavState] = {}
+        detections: list[DetectionReport] = [await reports.next(timeout_s=180)]
+
+        async def keep() -> None:
+            async with asyncio.TaskGroup() as tg:
+                tg.create_task(navs.feed(lambda n: seen.__setitem__(round(n.t_s, 3), n)))
+                tg.create_task(reports.feed(detections.append))
+
+        keeper = asyncio.create_task(keep())
+        # The bridge joins late, once the survey is done: all it shows of the survey, the
+        # seabed and the targets came before it.
+        port = free_port()
+        bridge = procs.start("foxglove", "--connect", endpoint, "--port", str(port),
+                             name="foxglove")
+        client = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}", within_s=60)
+        reader = asyncio.create_task(client.handle())
+        # A client that subscribes to everything and never reads: it must slow nobody.
+        slow = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
+                                        max_queue=1, max_size=2**30)
+        await client.wait_for_channels(*sc.CHANNELS)
+        await slow.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": k + 1, "channelId": c["id"]} for k, c in enumerate(client.channels.values())]}))
+        assert "clientPublish" not in client.server_info["capabilities"]
+        await client.subscribe(*LIVE)
+
+        # At once: the scene as it stands, without waiting for anything new to happen.
+        _, update = await client.first(sc.DETECTION, within_s=10)
+        assert any(cubes_of(update.message) == targets_of(r) for r in detections), (
+            update.message, detections)
+        assert cubes_of(update.message), "the box was found by the survey"
+        _, survey = await client.first(sc.SURVEY, within_s=10)
+        area = next(e for e in survey.message["entities"] if e["id"] == "survey:area")
+        assert [(p["x"], p["y"]) for p in area["lines"][0]["points"]] == [
+            tuple(map(float, c)) for c in WATCHED["survey"]["area"]]
+        _, seabed = await client.first(sc.SEABED, within_s=10)
+        depths = [p["z"] for p in seabed.message["entities"][0]["triangles"][0]["points"]]
+        assert min(depths) > 25.0 and max(depths) < 35.0  # a 30 m seabed
+
+        # The vehicle where the navigation says, fix by fix (a pose and the plot of one fix
+        # share their log time; the plot carries the fix's mission time).
+        frame = LocalFrame.from_degrees(*ORIGIN)
+        checked = after = 0
+        while checked < 20:
+            after, plot = await client.first(sc.NAV_PLOT, after=after + 1, within_s=30)
+            t = round(plot.message["t_s"], 3)
+            same = {r.topic: r.message for r in client.received
+                    if r.log_time_ns == plot.log_time_ns}
+            if t not in seen or sc.POSE not in same or sc.FIX not in same:
+                continue  # the bridge sends the newest of each: this one's pose was newer
+            n = seen[t]
+            pos = same[sc.POSE]["pose"]["position"]
+            assert math.dist((pos["x"], pos["y"], pos["z"]),
+                             (n.north_m, n.east_m, n.depth_m)) <= 0.1
+            fix = same[sc.FIX]
+            back = frame.to_local(math.radians(fix["latitude"]), math.radians(fix["longitude"]))
+            assert math.dist(back, (n.north_m, n.east_m)) <= 0.1
+            assert fix["altitude"] == pytest.approx(-n.depth_m)
+            checked += 1
+
+        # The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
+        # a setpoint on the vehicle's keys, while the crew's setpoints flow.
+        bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=cli.client_security(
+            "monitor", endpoint)), "auv1")
+        heard: list[Setpoint] = []
+        setpoints = crew.subscribe(SETPOINT, policy=Policy.LOSSLESS, capacity=10_000)
+        listening = asyncio.create_task(setpoints.feed(heard.append))
+        try:
+            for _ in range(20):
+                bridge_bus.publisher(SETPOINT).put(Setpoint(
+                    t_s=1.0, heading_rad=0.0, depth_m=5.0, surge_mps=1.0, source="foxglove"))
+                await asyncio.sleep(0.05)
+            await asyncio.sleep(1.0)
+        finally:
+            listening.cancel()
+            await bridge_bus.close()
+        assert heard and not [s for s in heard if s.source == "foxglove"]
+
+        returncode = await asyncio.to_thread(run.wait, 240)
+        assert returncode == 0, procs.log_of(run)
+        poses = client.on(sc.POSE)
+        # The slow client held nobody up: poses kept coming to the other until the end.
+        last_t = client.on(sc.NAV_PLOT)[-1].message["t_s"]
+        assert last_t >= max(seen) - 5.0
+        assert len(poses) > 100
+        assert stop(bridge) == 0
+        keeper.cancel()
+        reader.cancel()
+    finally:
+        for ws in (client.ws if client else None, slow):
+            if ws is not None:
+                await ws.close()
+        await watcher.close()
+        await crew.close()
+
+    # -- the recording: the same scene, in Foxglove's own schemas ---------------------------
+    final = MissionReport.model_validate_json(report_file.read_text())
+    assert final.result == "completed"
+    counts: dict[str, int] = {}
+    last_detection = None
+    with recording.open("rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            if not channel.topic.startswith("/"):
+                continue  # the vehicle's own keys, recorded raw
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            data = json.loads(message.data)
+            assert schema.name == sc.CHANNELS[channel.topic].SCHEMA_NAME
+            # Every scene update, and one in ten of the streams, against the published schema.
+            if schema.name.startswith("foxglove.") and (
+                    schema.name == "foxglove.SceneUpdate" or counts[channel.topic] % 10 == 1):
+                foxglove_schemas.check(schema.name, data)
+            if channel.topic == sc.DETECTION:
+                last_detection = data
+    assert set(counts) == set(sc.CHANNELS)
+    assert cubes_of(last_detection) == {t.id: tuple(t.center) for t in final.targets}
+
+    # -- the recording served again: once it has all been sent, a client that comes then
+    # sees how the mission ended --------------------------------------------------------
+    port = free_port()
+    replay = procs.start("replay", str(recording), "--speed", "20", "--listen",
+                         f"tcp/127.0.0.1:{free_port()}", "--foxglove", str(port), name="replay")
+    for _ in range(600):
+        if "serving the last of it" in procs.log_of(replay):
+            break
+        assert replay.poll() is None, procs.log_of(replay)
+        await asyncio.sleep(0.1)
+    else:
+        raise AssertionError(f"the replay did not end: {procs.log_of(replay)}")
+    again = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}", within_s=10)
+    reader = asyncio.create_task(again.handle())
+    try:
+        await again.subscribe(sc.DETECTION, sc.POSE)
+        _, upd = await again.first(sc.DETECTION, within_s=10)
+        assert cubes_of(upd.message) == {t.id: tuple(t.center) for t in final.targets}
+        _, pose = await again.first(sc.POSE, within_s=10)
+        end = final.trajectory[-1]  # [t, north, east, depth, ...]: on the surface
+        pos = pose.message["pose"]["position"]
+        assert math.dist((pos["x"], pos["y"]), (end[1], end[2])) < 2.0
+    finally:
+        reader.cancel()
+        await again.close()
+    assert stop(replay) == 0
+
+
+def test_every_well_known_message_passes_foxgloves_published_schema():
+    out = every_message_type()
+    drawn = {channel for channel, _ in out}
+    assert drawn == set(sc.CHANNELS)  # the small mission above says something on each
+    for channel, msg in out:
+        kind = type(msg)
+        assert kind is sc.CHANNELS[channel]
+        if kind.SCHEMA_NAME.startswith("foxglove."):
+            foxglove_schemas.check(kind.SCHEMA_NAME, msg.model_dump(mode="json"))
+    # The check has teeth: a field Foxglove requires, taken away, fails it.
+    update = next(m for c, m in out if isinstance(m, SceneUpdate) and m.entities)
+    broken = update.model_dump(mode="json")
+    del broken["entities"][0]["frame_locked"]
+    with pytest.raises(foxglove_schemas.jsonschema.ValidationError):
+        foxglove_schemas.check("foxglove.SceneUpdate", broken)
+
+
+def test_foxglove_listens_on_loopback_unless_told(tmp_path: Path):
+    res = subprocess.run(auv_command("foxglove", "--host", "0.0.0.0", "--port", "0"),
+                         cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "--expose" in res.stderr, res.stderr
+    res = subprocess.run(auv_command("foxglove", "--ws-tls-cert", str(tmp_path / "none.pem")),
+                         cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "go together" in res.stderr, res.stderr
