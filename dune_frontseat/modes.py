@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
+from schemas.frontseat import FrontseatStatus, Mode
 from schemas.scenario import Scenario
-from schemas.timeline import TimelineEntry
+from sim_frontseat.mode_log import ModeLog
 
 DEPTH_REACHED_M = 0.5  # DIVE ends this close to the survey depth, as ours does
 SURFACED_M = 0.2
@@ -34,15 +34,11 @@ class PlanState:
 
 
 @dataclass
-class DuneModes:
+class DuneModes(ModeLog):
     scenario: Scenario
     handover_id: str
-    mode: Mode = Mode.DIVE
-    mode_since_s: float = 0.0
-    timeline: list[TimelineEntry] = field(default_factory=list)
     survey_end_s: float | None = None
     handover_deadline_s: float | None = None
-    control_requested: str = ""  # in LOITER: why the backseat asked ("": it has not)
     requested_at_s: float = 0.0
     maneuver_running: bool = False  # DUNE runs our FollowReference: references count
     refused: str = ""  # DUNE's latest word on why (a VehicleState error, a plan failure)
@@ -50,10 +46,6 @@ class DuneModes:
     follow: str = ""  # FollowRefState's latest state
     setpoints: dict[str, int] = field(default_factory=lambda: {
         "accepted": 0, "rejected": 0, "clamped": 0})
-    _events: list[FrontseatEvent] = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        self.timeline.append(TimelineEntry(t=0.0, mode=Mode.DIVE, reason="mission start"))
 
     # -- what DUNE says ---------------------------------------------------------------------
 
@@ -167,24 +159,6 @@ class DuneModes:
                     survey_depth_m=self.scenario.survey.depth,
                     survey_speed_mps=self.scenario.vehicle.speed,
                     north_m=north_m, east_m=east_m, heading_rad=heading_rad)
-
-    def _enter(self, mode: Mode, t: float, reason: str, kind: str = "mode_change",
-               **extra: float) -> None:
-        previous = self.mode
-        if mode is previous:
-            return
-        self.mode, self.mode_since_s = mode, t
-        self.control_requested = ""
-        self.timeline.append(TimelineEntry(t=round(t, 3), mode=mode, reason=reason))
-        self._events.append(FrontseatEvent(t_s=t, kind=kind, mode=mode, previous_mode=previous,
-                                           reason=reason, **extra))
-
-    def _event(self, kind: str, t: float, reason: str) -> None:
-        self._events.append(FrontseatEvent(t_s=t, kind=kind, mode=self.mode, reason=reason))
-
-    def take_events(self) -> list[FrontseatEvent]:
-        events, self._events = self._events, []
-        return events
 
     def status(self, t: float) -> FrontseatStatus:
         c = self.setpoints

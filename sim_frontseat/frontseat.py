@@ -13,12 +13,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
+from schemas.frontseat import FrontseatStatus, Mode
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
-from schemas.timeline import TimelineEntry
 from sim_frontseat.envelope import Envelope
 from sim_frontseat.guidance import circle_heading, leg_heading
+from sim_frontseat.mode_log import ModeLog
 from sim_frontseat.survey import Leg
 from sim_frontseat.vehicle import Command, VehicleState
 from sim_frontseat.world import World
@@ -36,14 +36,11 @@ class Counts:
 
 
 @dataclass
-class Frontseat:
+class Frontseat(ModeLog):
     scenario: Scenario
     legs: list[Leg]
     world: World
-    mode: Mode = Mode.DIVE
-    mode_since_s: float = 0.0
     leg: int = 0
-    timeline: list[TimelineEntry] = field(default_factory=list)
     counts: Counts = field(default_factory=Counts)
     survey_end_s: float | None = None
     handover_deadline_s: float | None = None
@@ -53,11 +50,8 @@ class Frontseat:
     loiter_center: tuple[float, float] | None = None
     loiter_depth_m: float = 0.0
     hold_heading_rad: float = 0.0  # HANDOVER: straight on, along the last lane
-    control_requested: str = ""  # in LOITER: why the backseat asked for control ("": it has not)
-    _events: list[FrontseatEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.timeline.append(TimelineEntry(t=0.0, mode=Mode.DIVE, reason="mission start"))
         spec = self.scenario.vehicle
         self.lookahead_m = 2.0 * spec.min_turn_radius
         self.loiter_radius_m = max(self.scenario.frontseat.loiter_radius, spec.min_turn_radius)
@@ -200,26 +194,9 @@ class Frontseat:
 
     # -- modes, events, status -------------------------------------------------------------
 
-    def _enter(self, mode: Mode, t: float, reason: str, kind: str = "mode_change",
-               **extra: float) -> None:
-        previous = self.mode
-        if mode is previous:
-            return
-        self.mode = mode
-        self.mode_since_s = t
-        self.control_requested = ""
-        if mode is Mode.LOITER:
+    def _entered(self, mode: Mode) -> None:
+        if mode is Mode.LOITER:  # a new circle, around where it is now
             self.loiter_center = None
-        self.timeline.append(TimelineEntry(t=round(t, 3), mode=mode, reason=reason))
-        self._events.append(FrontseatEvent(t_s=t, kind=kind, mode=mode, previous_mode=previous,
-                                           reason=reason, **extra))
-
-    def _event(self, kind: str, t: float, reason: str) -> None:
-        self._events.append(FrontseatEvent(t_s=t, kind=kind, mode=self.mode, reason=reason))
-
-    def take_events(self) -> list[FrontseatEvent]:
-        events, self._events = self._events, []
-        return events
 
     def status(self, t: float) -> FrontseatStatus:
         c = self.counts

@@ -111,6 +111,18 @@ class Processes:
             print(text[-4000:])
 
 
+def stop_group(proc: subprocess.Popen, within_s: float = 30.0) -> None:
+    """A process started in its own session, and all under it, stopped: Ctrl-C first, and
+    SIGKILL for whatever is still there after `within_s`."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(within_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
 @pytest.fixture
 def procs(tmp_path: Path) -> Iterator[Processes]:
     p = Processes(tmp_path)

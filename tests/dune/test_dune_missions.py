@@ -23,7 +23,7 @@ from schemas.files import load_yaml
 from schemas.frontseat import Mode
 from schemas.report import MissionReport
 from schemas.scenario import Scenario
-from tests.conftest import REPO, auv_command, child_env, free_port
+from tests.conftest import REPO, auv_command, child_env, free_port, stop_group
 from tests.integration.runtime.mission.test_mission import check_mission
 
 pytestmark = [pytest.mark.dune, pytest.mark.timeout(900)]
@@ -45,13 +45,7 @@ def start(tmp: Path) -> subprocess.Popen:
 
 def stop(proc: subprocess.Popen) -> str:
     """Whatever happened: the run and everything under it (DUNE too) stopped."""
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(60)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    stop_group(proc, 60)
     return proc.stdout.read() if proc.stdout else ""
 
 

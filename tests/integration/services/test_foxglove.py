@@ -29,19 +29,12 @@ from tests.conftest import REPO, Processes, auv_command, child_env, free_port, j
 from tests.helpers import foxglove_schemas
 from tests.helpers.foxglove_ws import SUBPROTOCOL, FoxgloveClient
 from tests.helpers.scene_messages import every_message_type
+from tests.helpers.watched import WATCHED
 
 pytestmark = pytest.mark.timeout(300)
 
 ORIGIN = (41.185, -8.7062)
-WATCHED = {  # two short lanes and one box, as in the monitor's tests, with a geodetic origin
-    "name": "watched", "seed": 4, "start": [-40.0, 30.0], "origin": list(ORIGIN),
-    "seabed": {"depth": 30.0},
-    "targets": [{"kind": "box", "center": [40.0, 30.0], "size": [8.0, 4.0, 2.0], "yaw": 0.0}],
-    "survey": {"area": [[0, 0], [0, 60], [80, 60], [80, 0]], "depth": 8.0,
-               "lane_spacing": 60.0},
-    "frontseat": {"handover_deadline": 5.0, "mission_timeout": 1500.0},
-    "inspection": {"target_clearance": 10.0},
-}
+ON_A_MAP = {**WATCHED, "origin": list(ORIGIN)}  # the monitor's mission, on a map
 LIVE = [sc.DETECTION, sc.POSE, sc.FIX, sc.NAV_PLOT, sc.SURVEY, sc.TF, sc.SEABED]
 
 
@@ -64,7 +57,7 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
                                                                  procs: Processes):
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     scenario = tmp_path / "watched.yaml"
-    scenario.write_text(yaml.safe_dump(WATCHED))
+    scenario.write_text(yaml.safe_dump(ON_A_MAP))
     recording, report_file = tmp_path / "mission.mcap", tmp_path / "report.json"
     run = procs.start("run", "--scenario", str(scenario), "--speed", "25", "--listen", endpoint,
                       "--report", str(report_file), "--record", str(recording), "--scene",
@@ -108,7 +101,7 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
         _, survey = await client.first(sc.SURVEY, within_s=10)
         area = next(e for e in survey.message["entities"] if e["id"] == "survey:area")
         assert [(p["x"], p["y"]) for p in area["lines"][0]["points"]] == [
-            tuple(map(float, c)) for c in WATCHED["survey"]["area"]]
+            tuple(map(float, c)) for c in ON_A_MAP["survey"]["area"]]
         _, seabed = await client.first(sc.SEABED, within_s=10)
         depths = [p["z"] for p in seabed.message["entities"][0]["triangles"][0]["points"]]
         assert min(depths) > 25.0 and max(depths) < 35.0  # a 30 m seabed

@@ -6,7 +6,6 @@ import asyncio
 import json
 import os
 import shutil
-import signal
 import subprocess
 from collections import defaultdict
 from pathlib import Path
@@ -39,19 +38,13 @@ from tests.conftest import (
     child_env,
     free_port,
     join_vehicle,
+    stop_group,
 )
+from tests.helpers.watched import WATCHED
 
 pytestmark = pytest.mark.timeout(180)
 
-SMALL = {  # a survey of two short lanes, a skipped one between them, and one box
-    "name": "watched", "seed": 4, "start": [-40.0, 30.0],
-    "seabed": {"depth": 30.0},
-    "targets": [{"kind": "box", "center": [40.0, 30.0], "size": [8.0, 4.0, 2.0], "yaw": 0.0}],
-    "survey": {"area": [[0, 0], [0, 60], [80, 60], [80, 0]], "depth": 8.0,
-               "lane_spacing": 60.0},
-    "frontseat": {"handover_deadline": 5.0, "mission_timeout": 1500.0},
-    "inspection": {"target_clearance": 10.0},
-}
+SMALL = WATCHED
 
 
 def scenario_file(tmp: Path, **frontseat) -> Path:
@@ -67,14 +60,7 @@ def start(*args: str, log: Path) -> subprocess.Popen:
                             start_new_session=True)
 
 
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+stop = stop_group
 
 
 async def test_a_monitor_attached_mid_mission_shows_what_was_published(tmp_path: Path):
