@@ -289,6 +289,8 @@ def cmd_foxglove(args: argparse.Namespace) -> int:
     if not (_loopback_host(args.host) or args.expose):
         return _fail(f"--host {args.host}: serves the vehicle's data beyond this machine; "
                      f"add --expose if that is meant")
+    if (taken := _cannot_listen(args.host, args.port)) is not None:
+        return _fail(f"--host {args.host} --port {args.port}: cannot listen there ({taken})")
     if bool(args.ws_tls_cert) != bool(args.ws_tls_key):
         return _fail("--ws-tls-cert and --ws-tls-key go together")
     for flag, path in (("--ws-tls-cert", args.ws_tls_cert), ("--ws-tls-key", args.ws_tls_key)):
@@ -299,11 +301,26 @@ def cmd_foxglove(args: argparse.Namespace) -> int:
         bus = _client(args, "monitor")
     except FileError as exc:
         return _fail(str(exc))
-    params = cls.Params.model_validate({"host": args.host, "port": args.port,
-                                        "tls_cert": args.ws_tls_cert, "tls_key": args.ws_tls_key})
+    try:
+        params = cls.Params.model_validate({
+            "host": args.host, "port": args.port, "backlog": args.backlog,
+            "tls_cert": args.ws_tls_cert, "tls_key": args.ws_tls_key})
+    except ValidationError as exc:
+        return _fail(f"foxglove: {describe(exc)}")
     config = ServiceConfig(name="foxglove", vehicle=args.vehicle, bus=bus, clock="wall",
-                           log_level=args.log_level)
+                           log_level=args.log_level, supervised=args.supervised)
     return asyncio.run(serve(cls, params, config))
+
+
+def _cannot_listen(host: str, port: int) -> str | None:
+    """Why a TCP server could not listen on host:port (in use, no such address), or None."""
+    import socket
+
+    try:
+        with socket.create_server((host, port)):
+            return None
+    except OSError as exc:
+        return exc.strerror or str(exc)
 
 
 def _loopback_host(host: str) -> bool:
@@ -332,7 +349,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from runtime.bus import Bus, BusConfig, BusError
     from runtime.launch import local_connect
-    from runtime.tools.replay import replay
+    from runtime.tools.replay import replay, replay_with_bridge
 
     if args.speed <= 0:
         return _fail(f"--speed must be positive, got {args.speed:g}")
@@ -357,75 +374,33 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bus = await Bus.open(config, args.vehicle)
         except BusError as exc:
             return _fail(str(exc), 3)
-        bridge = None
-        try:
-            if args.foxglove is not None:
-                bridge = await _foxglove_beside(args, args.connect[0] if args.connect
-                                                else local_connect(listen)[0])
+        async def wait_for_crew() -> None:
             missing = await bus.wait_for_presence(args.wait_for or [], args.wait_timeout)
             if missing:
                 print(f"auv replay: not up after {args.wait_timeout:g} s: {', '.join(missing)}",
                       file=sys.stderr)
+
+        try:
+            if args.foxglove is not None:
+                endpoint = args.connect[0] if args.connect else local_connect(listen)[0]
+                bridge = [sys.executable, "-m", "runtime", "foxglove", "--connect", endpoint,
+                          "--vehicle", args.vehicle, "--port", str(args.foxglove),
+                          "--log-level", "info", "--supervised",
+                          *(("--credentials", args.credentials) if args.credentials else ())]
+                return await replay_with_bridge(bus, args.file, speed=args.speed,
+                                                bridge=bridge, before=wait_for_crew)
+            await wait_for_crew()
             n = await replay(bus, args.file, speed=args.speed)
             await asyncio.sleep(0.5)  # let the last messages leave before the session closes
             print(f"replayed {n} messages from {args.file}", file=sys.stderr)
-            if bridge is not None:
-                print(f"serving the last of it on ws://127.0.0.1:{args.foxglove} until Ctrl-C",
-                      file=sys.stderr)
-                await _until_stopped(bridge)
             return 0
         finally:
-            if bridge is not None and bridge.returncode is None:
-                bridge.send_signal(signal.SIGINT)
-                await bridge.wait()
             await bus.close()
 
     try:
         return asyncio.run(go())
     except FileError as exc:
         return _fail(str(exc))
-
-
-async def _foxglove_beside(args: argparse.Namespace, endpoint: str) -> asyncio.subprocess.Process:
-    """`auv foxglove` on the router the replay publishes to, serving before the replay starts
-    (it subscribes before it listens, and says so in its log). Its later log lines are
-    passed on to stderr when they are warnings or errors."""
-    proc = await asyncio.create_subprocess_exec(
-        sys.executable, "-m", "runtime", "foxglove", "--connect", endpoint, "--vehicle",
-        args.vehicle, "--port", str(args.foxglove), "--log-level", "info",
-        *(("--credentials", args.credentials) if args.credentials else ()),
-        stderr=asyncio.subprocess.PIPE)  # where its log goes
-    assert proc.stderr is not None
-    async for line in proc.stderr:
-        if b'"foxglove_serving"' in line:
-            break
-        if b'"level":"error"' in line:
-            sys.stderr.write(line.decode(errors="replace"))
-    else:
-        await proc.wait()
-        raise FileError(f"auv foxglove beside the replay ended at once (exit {proc.returncode})")
-    return proc
-
-
-async def _until_stopped(bridge: asyncio.subprocess.Process) -> None:
-    """Until Ctrl-C (or SIGTERM), or until the bridge ends; its log meanwhile, as above."""
-    loop = asyncio.get_running_loop()
-    stop = asyncio.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
-
-    async def relay() -> None:
-        assert bridge.stderr is not None
-        async for line in bridge.stderr:
-            if b'"level":"warning"' in line or b'"level":"error"' in line:
-                sys.stderr.write(line.decode(errors="replace"))
-
-    async with asyncio.TaskGroup() as tg:
-        relaying = tg.create_task(relay())
-        stopped = tg.create_task(stop.wait())
-        await asyncio.wait([relaying, stopped], return_when=asyncio.FIRST_COMPLETED)
-        relaying.cancel()
-        stopped.cancel()
 
 
 def cmd_topics(args: argparse.Namespace) -> int:
@@ -464,6 +439,16 @@ def cmd_schemas(args: argparse.Namespace) -> int:
     written = write_schemas(out)
     print(f"wrote {len(written)} JSON Schema files to {out}")
     return 0
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 < port < 65536:
+        raise argparse.ArgumentTypeError(f"{port} is not a port (1-65535)")
+    return port
 
 
 def _speed(text: str) -> float:
@@ -573,11 +558,14 @@ def build_parser() -> argparse.ArgumentParser:
     fx.add_argument("--connect", metavar="ENDPOINT",
                     help=f"the vehicle's router (default {DEFAULT_ENDPOINT})")
     fx.add_argument("--vehicle", default="auv1")
-    fx.add_argument("--port", type=int, default=8765, help="the WebSocket's port (default 8765)")
+    fx.add_argument("--port", type=_port, default=8765, help="the WebSocket's port (default 8765)")
     fx.add_argument("--host", default="127.0.0.1",
                     help="where the WebSocket listens (default 127.0.0.1: this machine only)")
     fx.add_argument("--expose", action="store_true",
                     help="with a --host other than loopback: yes, serve the network")
+    fx.add_argument("--backlog", type=int, default=1024, metavar="N",
+                    help="messages kept for a client that reads slowly; beyond, its oldest "
+                         "are dropped (default 1024)")
     fx.add_argument("--ws-tls-cert", metavar="PEM", help="serve wss:// with this certificate")
     fx.add_argument("--ws-tls-key", metavar="PEM", help="its private key")
     fx.add_argument("--credentials", metavar="FILE",
@@ -586,6 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
     fx.add_argument("--tls-ca", metavar="PEM", help="CA certificate for a tls/ endpoint")
     fx.add_argument("--connect-timeout", type=float, default=10.0, metavar="S")
     fx.add_argument("--log-level", default="info", choices=list(logging_setup.LEVELS))
+    fx.add_argument("--supervised", action="store_true", help=argparse.SUPPRESS)
     fx.set_defaults(func=cmd_foxglove)
 
     rc = sub.add_parser("record", help="every message on the vehicle's topics into MCAP")
@@ -615,7 +604,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="start once this service is up; repeatable")
     rp.add_argument("--wait-timeout", type=float, default=30.0, metavar="S")
     rp.add_argument("--credentials", metavar="FILE")
-    rp.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+    rp.add_argument("--foxglove", type=_port, nargs="?", const=8765, metavar="PORT",
                     help="also serve it to Foxglove on ws://127.0.0.1:PORT (default 8765), "
                          "and keep serving its last state until Ctrl-C")
     rp.add_argument("--log-level", default="warning", choices=list(logging_setup.LEVELS))

@@ -213,7 +213,7 @@ class LocationFix(Wellknown):
     position_covariance: list[float] = Field(default_factory=lambda: [0.0] * 9,
                                              min_length=9, max_length=9)
     position_covariance_type: CovarianceType = CovarianceType.UNKNOWN
-    heading: float = Field(0.0, description="degrees clockwise from north")
+    heading: float = Field(0.0, description="yaw, radians clockwise from north")
     velocity: Vector3 = Field(default_factory=Vector3, description="east, north, up, m/s")
     color: Color = Field(default_factory=lambda: Color(r=1.0, g=0.5, b=0.0))
     metadata: list[KeyValuePair] = Field(default_factory=list)

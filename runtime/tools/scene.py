@@ -79,7 +79,8 @@ CHANNELS: dict[str, type[FoxgloveMessage]] = {
     PROGRESS_PLOT: ProgressPlot, STATE_PLOT: StatePlot, EVENTS: Log,
 }
 # Channels where only the newest message matters: a reader that falls behind may skip to it.
-STATE_CHANNELS = frozenset({TF, POSE, FIX, NAV_PLOT, SETPOINT_PLOT, PROGRESS_PLOT, STATE_PLOT})
+# (Not the state plot: a LOITER of a second must show in the mode's history.)
+STATE_CHANNELS = frozenset({TF, POSE, FIX, NAV_PLOT, SETPOINT_PLOT, PROGRESS_PLOT})
 
 Out = tuple[str, FoxgloveMessage]
 
@@ -191,17 +192,18 @@ class _Track:
     pieces: list[list[Point3]] = field(default_factory=lambda: [[]])
     last: tuple[float, float, float] | None = None
     sent_t_s: float = -math.inf
+    unsent: set[int] = field(default_factory=set)  # pieces with points not yet sent
 
-    def add(self, nav: NavState) -> bool:
-        """Take a fix; True when it is a metre or more from the last point kept."""
+    def add(self, nav: NavState) -> None:
+        """Take a fix, if it is a metre or more from the last point kept."""
         here = (nav.north_m, nav.east_m, nav.depth_m)
         if self.last is not None and math.dist(here, self.last) < TRACK_STEP_M:
-            return False
+            return
         if len(self.pieces[-1]) >= TRACK_SEGMENT:  # the next piece starts where this ended
             self.pieces.append([self.pieces[-1][-1]])
         self.pieces[-1].append(p3(*here))
+        self.unsent.add(len(self.pieces) - 1)
         self.last = here
-        return True
 
 
 class Scene:
@@ -211,10 +213,13 @@ class Scene:
         self.survey: SurveyPlan | None = None
         self.frame: LocalFrame | None = None
         self.track = _Track()
-        self.paths: dict[str, SceneEntity] = {}
+        self.paths: dict[str, SceneEntity] = {}  # by path id
+        self.path_points: dict[str, tuple[FollowPath, list[Point3]]] = {}
         self.latest: dict[str, FoxgloveMessage] = {}
-        self.status: FrontseatStatus | None = None
+        self.mode: Mode | None = None  # the frontseat's, from its status and its events
         self.mission: MissionStatus | None = None
+        self.flying: str | None = None  # the path the follower is on
+        self.done_paths: set[str] = set()
         self._nav_t_s = -math.inf
         self._stamp = Time(sec=0, nsec=0)
         self._marker_sent = False
@@ -235,7 +240,7 @@ class Scene:
 
     def current(self, channel: str) -> list[FoxgloveMessage]:
         """Everything a client that subscribes now needs to see on the channel."""
-        if channel == PATHS:
+        if channel == PATHS:  # a late client never saw the dropped ones: it needs no deletions
             return [SceneUpdate(entities=list(self.paths.values()))] if self.paths else []
         if channel == TRACK:
             return [SceneUpdate(entities=[self._track_piece(k)
@@ -269,9 +274,9 @@ class Scene:
         if not self._marker_sent:
             out += [(TF, self._ned_in_map()), (MARKER, self._marker())]
             self._marker_sent = True
-        if self.track.add(nav) and nav.t_s - self.track.sent_t_s >= TRACK_EVERY_S:
-            self.track.sent_t_s = nav.t_s
-            out.append((TRACK, SceneUpdate(entities=[self._track_piece(-1)])))
+        self.track.add(nav)
+        if nav.t_s - self.track.sent_t_s >= TRACK_EVERY_S:
+            out += self._track_update(nav.t_s)
         if nav.t_s - self._nav_t_s < NAV_EVERY_S:
             return out
         self._nav_t_s = nav.t_s
@@ -287,14 +292,24 @@ class Scene:
         ]
         if self.frame is not None:
             lat, lon = self.frame.to_geodetic(nav.north_m, nav.east_m)
-            heading = math.degrees(nav.heading_rad) % 360.0
             out.append((FIX, LocationFix(
-                timestamp=self._stamp, frame_id=NED, latitude=math.degrees(lat),
-                longitude=math.degrees(lon), altitude=-nav.depth_m, heading=heading,
+                timestamp=self._stamp, frame_id=VEHICLE, latitude=math.degrees(lat),
+                longitude=math.degrees(lon), altitude=-nav.depth_m,
+                heading=nav.heading_rad % (2 * math.pi),
                 velocity=Vector3(x=nav.surge_mps * math.sin(nav.heading_rad),
                                  y=nav.surge_mps * math.cos(nav.heading_rad),
                                  z=-nav.depth_rate_mps))))
         return out
+
+    def _track_update(self, t_s: float) -> list[Out]:
+        """The pieces of track with points not yet sent (a piece that just filled and the
+        one after it), or nothing."""
+        tr = self.track
+        tr.sent_t_s = t_s
+        if not tr.unsent:
+            return []
+        pieces, tr.unsent = sorted(tr.unsent), set()
+        return [(TRACK, SceneUpdate(entities=[self._track_piece(k) for k in pieces]))]
 
     def _track_piece(self, k: int) -> SceneEntity:
         k %= len(self.track.pieces)
@@ -346,20 +361,54 @@ class Scene:
         return [(DETECTION, SceneUpdate(deletions=[wipe], entities=ents))]
 
     def _path(self, fp: FollowPath) -> list[Out]:
-        pts = [p3(*p) for p in np.asarray(fp.path.points)]
-        ent = self._entity(NED, f"path:{fp.path.path_id}",
-                           lines=[line(LineType.LINE_STRIP, pts, PATH_COLOURS[fp.kind])])
+        """A path given to the follower. One that replaces the others takes away those not
+        flown to their end: the follower dropped them."""
+        gone = []
+        if fp.mode == "replace":
+            gone = [pid for pid in self.paths if pid not in self.done_paths]
+            for pid in gone:
+                del self.paths[pid], self.path_points[pid]
+        pid = fp.path.path_id
+        self.path_points[pid] = (fp, [p3(*p) for p in np.asarray(fp.path.points)])
+        self.paths[pid] = self._path_entity(pid)
+        wipe = [SceneEntityDeletion(timestamp=self._stamp, type=DeletionType.MATCHING_ID,
+                                    id=f"path:{g}") for g in gone]
+        return [(PATHS, SceneUpdate(deletions=wipe, entities=[self.paths[pid]]))]
+
+    def _path_entity(self, pid: str) -> SceneEntity:
+        """Drawn by its kind's colour: bold while flown, faint once flown."""
+        fp, pts = self.path_points[pid]
+        colour = PATH_COLOURS[fp.kind]
+        state = ("flown" if pid in self.done_paths else "flying" if pid == self.flying
+                 else "queued")
+        if state == "flown":
+            colour = colour.model_copy(update={"a": 0.35})
+        thickness = {"flying": 4.0, "queued": 2.0, "flown": 1.5}[state]
+        ent = self._entity(NED, f"path:{pid}", lines=[line(LineType.LINE_STRIP, pts, colour,
+                                                           thickness)])
         ent.metadata.extend([KeyValuePair(key="kind", value=fp.kind),
-                             KeyValuePair(key="label", value=fp.label)])
-        self.paths[ent.id] = ent
-        return [(PATHS, SceneUpdate(entities=[ent]))]
+                             KeyValuePair(key="label", value=fp.label),
+                             KeyValuePair(key="state", value=state)])
+        return ent
 
     # -- plots and events ----------------------------------------------------------------
 
     def _progress(self, pr: PathProgress) -> list[Out]:
-        return [(PROGRESS_PLOT, ProgressPlot(t_s=pr.t_s, path_id=pr.path_id,
-                                             cross_track_m=pr.cross_track_m, along_m=pr.along_m,
-                                             length_m=pr.length_m))]
+        out: list[Out] = [(PROGRESS_PLOT, ProgressPlot(
+            t_s=pr.t_s, path_id=pr.path_id, cross_track_m=pr.cross_track_m,
+            along_m=pr.along_m, length_m=pr.length_m))]
+        done = set(pr.done) - self.done_paths
+        if pr.path_id == self.flying and not done:
+            return out
+        changed = done | {self.flying, pr.path_id}
+        self.done_paths |= done
+        self.flying = pr.path_id
+        redrawn = [pid for pid in changed if pid in self.paths]
+        for pid in redrawn:
+            self.paths[pid] = self._path_entity(pid)
+        if redrawn:
+            out.append((PATHS, SceneUpdate(entities=[self.paths[pid] for pid in sorted(redrawn)])))
+        return out
 
     def _setpoint(self, sp: Setpoint) -> list[Out]:
         return [(SETPOINT_PLOT, SetpointPlot(t_s=sp.t_s,
@@ -367,19 +416,21 @@ class Scene:
                                              depth_m=sp.depth_m, surge_mps=sp.surge_mps))]
 
     def _state(self, t_s: float) -> list[Out]:
-        st, ms = self.status, self.mission
+        mode, ms = self.mode, self.mission
         return [(STATE_PLOT, StatePlot(
-            t_s=t_s, mode=st.mode.value if st else None,
-            mode_code=MODE_ORDER.index(st.mode) if st else None,
+            t_s=t_s, mode=mode.value if mode else None,
+            mode_code=MODE_ORDER.index(mode) if mode else None,
             phase=ms.phase.value if ms else None,
             phase_code=PHASE_ORDER.index(ms.phase) if ms else None,
             subareas_done=ms.subareas_done if ms else None,
             subareas_total=ms.subareas_total if ms else None))]
 
     def _frontseat(self, st: FrontseatStatus) -> list[Out]:
-        changed = self.status is None or self.status.mode is not st.mode
-        self.status = st
-        return self._state(st.t_s) if changed else []
+        changed = self.mode is not st.mode
+        self.mode = st.mode
+        # The status comes every second or so: the track's last metres go with it.
+        out = self._track_update(st.t_s) if st.t_s - self.track.sent_t_s >= TRACK_EVERY_S else []
+        return out + (self._state(st.t_s) if changed else [])
 
     def _mission(self, ms: MissionStatus) -> list[Out]:
         old = self.mission
@@ -389,11 +440,17 @@ class Scene:
         return [] if same else self._state(ms.t_s)
 
     def _event(self, ev: FrontseatEvent) -> list[Out]:
+        """Events are never dropped: every mode change, however short, reaches the state
+        plot through them (the status is read newest-first)."""
         words = f"t={ev.t_s:.1f} s {ev.kind}: {ev.previous_mode or '-'} -> {ev.mode}"
         level = LogLevel.WARNING if ev.mode is Mode.LOITER else LogLevel.INFO
-        return [(EVENTS, Log(timestamp=self._stamp, level=level,
-                             message=words + (f" ({ev.reason})" if ev.reason else ""),
-                             name="frontseat"))]
+        out: list[Out] = [(EVENTS, Log(timestamp=self._stamp, level=level,
+                                       message=words + (f" ({ev.reason})" if ev.reason else ""),
+                                       name="frontseat"))]
+        if ev.mode is not self.mode:
+            self.mode = ev.mode
+            out += self._state(ev.t_s)
+        return out
 
     def _log(self, rec: LogRecord) -> list[Out]:
         level = LEVELS.get(rec.level, LogLevel.UNKNOWN)

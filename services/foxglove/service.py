@@ -96,19 +96,21 @@ class FoxgloveBridge(Service):
             for name, kind in CHANNELS.items()}
         joined: asyncio.Queue[str] = asyncio.Queue()
         # Subscribed before it listens: a client that can connect is shown everything.
-        feeds = [self.ctx.subscribe(t, policy=Policy.LATEST, capacity=1).feed(self._on)
-                 for t in FAST if t is not LOG]
-        feeds.append(self.ctx.subscribe(LOG, policy=Policy.LATEST, capacity=64).feed(self._on))
-        feeds += [self.ctx.subscribe(t, policy=Policy.LOSSLESS, capacity=256).feed(self._on)
-                  for t in REPORTS]
-        tls = _tls(p)
-        server = foxglove.start_server(
-            name=f"auv-backseat {self.ctx.vehicle}", host=p.host, port=p.port, context=context,
-            server_listener=_Listener(asyncio.get_running_loop(), joined),
-            supported_encodings=["json"], message_backlog_size=p.backlog, **tls)
+        subs = [self.ctx.subscribe(t, policy=Policy.LATEST, capacity=1)
+                for t in FAST if t is not LOG]
+        subs.append(self.ctx.subscribe(LOG, policy=Policy.LATEST, capacity=64))
+        subs += [self.ctx.subscribe(t, policy=Policy.LOSSLESS, capacity=256) for t in REPORTS]
+        try:
+            server = foxglove.start_server(
+                name=f"auv-backseat {self.ctx.vehicle}", host=p.host, port=p.port,
+                context=context, server_listener=_Listener(asyncio.get_running_loop(), joined),
+                supported_encodings=["json"], message_backlog_size=p.backlog, **_tls(p))
+        except (RuntimeError, OSError) as exc:  # the SDK's bind and TLS errors
+            raise RuntimeError(f"cannot serve on {p.host}:{p.port}: {exc}") from None
+        feeds = [s.feed(self._on) for s in subs]
         try:
             self.ctx.ready()
-            scheme = "wss" if tls else "ws"
+            scheme = "wss" if p.tls_cert else "ws"
             self.log.info("foxglove_serving", url=f"{scheme}://{p.host}:{server.port}",
                           vehicle=self.ctx.vehicle)
             await run_with_daemons(self._flush(), self._joins(joined), *feeds)

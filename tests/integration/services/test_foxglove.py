@@ -8,6 +8,7 @@ import asyncio
 import json
 import math
 import signal
+import socket
 import subprocess
 from pathlib import Path
 
@@ -16,10 +17,11 @@ import websockets
 import yaml
 from mcap.reader import make_reader
 
-from runtime import cli
+from runtime import cli, plugins
 from runtime.bus import Bus, BusConfig
 from runtime.tools import scene as sc
 from schemas.detection import DetectionReport
+from schemas.files import FileError
 from schemas.foxglove import SceneUpdate
 from schemas.geodesy import LocalFrame
 from schemas.nav import NavState, Setpoint
@@ -84,9 +86,15 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
                              name="foxglove")
         client = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}", within_s=60)
         reader = asyncio.create_task(client.handle())
-        # A client that subscribes to everything and never reads: it must slow nobody.
+        # A client that subscribes to everything and never reads, with a small socket buffer:
+        # it must slow nobody. (What this short mission sends, about a megabyte, still fits
+        # the kernel's buffers on loopback, so the server's backlog for it is not reached
+        # here: what is shown is that the other client's stream stays on time.)
+        sock = socket.socket()
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        sock.connect(("127.0.0.1", port))
         slow = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
-                                        max_queue=1, max_size=2**30)
+                                        max_queue=1, max_size=2**30, sock=sock)
         await client.wait_for_channels(*sc.CHANNELS)
         await slow.send(json.dumps({"op": "subscribe", "subscriptions": [
             {"id": k + 1, "channelId": c["id"]} for k, c in enumerate(client.channels.values())]}))
@@ -125,7 +133,23 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
             back = frame.to_local(math.radians(fix["latitude"]), math.radians(fix["longitude"]))
             assert math.dist(back, (n.north_m, n.east_m)) <= 0.1
             assert fix["altitude"] == pytest.approx(-n.depth_m)
+            assert fix["heading"] == pytest.approx(n.heading_rad)
             checked += 1
+        # What the 3D panel draws the vehicle by: its frame in `ned`, which sits in `map`.
+        tfs = client.on(sc.TF)
+        assert any(r.message["child_frame_id"] == "ned" and r.message["parent_frame_id"] == "map"
+                   for r in tfs)
+        plots = {r.log_time_ns: r.message["t_s"] for r in client.on(sc.NAV_PLOT)}
+        matched = 0
+        for r in tfs:
+            t = plots.get(r.log_time_ns)
+            if r.message["child_frame_id"] != "vehicle" or t is None or round(t, 3) not in seen:
+                continue
+            n, tr = seen[round(t, 3)], r.message["translation"]
+            assert r.message["parent_frame_id"] == "ned"
+            assert math.dist((tr["x"], tr["y"], tr["z"]), (n.north_m, n.east_m, n.depth_m)) <= 0.1
+            matched += 1
+        assert matched >= 10
 
         # The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
         # a setpoint on the vehicle's keys, while the crew's setpoints flow.
@@ -147,11 +171,13 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
 
         returncode = await asyncio.to_thread(run.wait, 240)
         assert returncode == 0, procs.log_of(run)
-        poses = client.on(sc.POSE)
         # The slow client held nobody up: poses kept coming to the other until the end.
-        last_t = client.on(sc.NAV_PLOT)[-1].message["t_s"]
-        assert last_t >= max(seen) - 5.0
-        assert len(poses) > 100
+        for _ in range(100):
+            if client.on(sc.NAV_PLOT)[-1].message["t_s"] >= max(seen) - 5.0:
+                break
+            await asyncio.sleep(0.1)
+        assert client.on(sc.NAV_PLOT)[-1].message["t_s"] >= max(seen) - 5.0
+        assert len(client.on(sc.POSE)) > 100
         assert stop(bridge) == 0
         keeper.cancel()
         reader.cancel()
@@ -208,7 +234,11 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
     finally:
         reader.cancel()
         await again.close()
-    assert stop(replay) == 0
+    # SIGTERM, as a service manager stops it: it ends, and its bridge with it.
+    replay.send_signal(signal.SIGTERM)
+    assert replay.wait(30) == 0
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=5).close()
 
 
 def test_every_well_known_message_passes_foxgloves_published_schema():
@@ -228,6 +258,21 @@ def test_every_well_known_message_passes_foxgloves_published_schema():
         foxglove_schemas.check("foxglove.SceneUpdate", broken)
 
 
+def test_the_bridge_joins_as_the_monitor(monkeypatch: pytest.MonkeyPatch):
+    """The identity `auv foxglove` joins with is the monitor's, whom the router lets publish
+    nothing (the live test shows that identity's setpoints never arrive)."""
+    roles: list[str] = []
+
+    def joining(args, role: str):
+        roles.append(role)
+        raise FileError("stop before joining")
+
+    monkeypatch.setattr(cli, "_client", joining)
+    assert cli.main(["foxglove", "--port", str(free_port())]) == 2
+    assert roles == ["monitor"]
+    assert plugins.load("foxglove").observer  # no health, no presence, no log on the bus
+
+
 def test_foxglove_listens_on_loopback_unless_told(tmp_path: Path):
     res = subprocess.run(auv_command("foxglove", "--host", "0.0.0.0", "--port", "0"),
                          cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
@@ -235,3 +280,12 @@ def test_foxglove_listens_on_loopback_unless_told(tmp_path: Path):
     res = subprocess.run(auv_command("foxglove", "--ws-tls-cert", str(tmp_path / "none.pem")),
                          cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=60)
     assert res.returncode == 2 and "go together" in res.stderr, res.stderr
+    with socket.create_server(("127.0.0.1", 0)) as taken:
+        port = taken.getsockname()[1]
+        res = subprocess.run(auv_command("foxglove", "--port", str(port)), cwd=REPO,
+                             env=child_env(), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "cannot listen" in res.stderr, res.stderr
+    assert "Traceback" not in res.stderr
+    res = subprocess.run(auv_command("foxglove", "--port", "70000"), cwd=REPO,
+                         env=child_env(), capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "not a port" in res.stderr, res.stderr

@@ -16,9 +16,10 @@ from hypothesis import strategies as st
 
 from runtime.tools import scene as sc
 from schemas.bathymetry import BathymetryModel
-from schemas.foxglove import Quaternion
+from schemas.foxglove import Quaternion, SceneUpdate
+from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
 from schemas.geodesy import LocalFrame
-from schemas.planning import FollowPath, Route
+from schemas.planning import FollowPath, PathProgress, Route
 from tests.helpers.scene_messages import T0_NS, nav, report, survey, target
 
 REPO = Path(__file__).resolve().parents[3]
@@ -58,6 +59,23 @@ def test_the_location_fix_is_where_the_nav_says(n, e):
                                                  math.radians(fix.longitude))
     assert back == pytest.approx((n, e), abs=0.01)
     assert fix.altitude == -12.0
+
+
+@given(heading=st.floats(0, 2 * math.pi, exclude_max=True), surge=st.floats(0, 3),
+       rate=st.floats(-0.5, 0.5))
+def test_the_fix_heads_and_moves_as_the_vehicle(heading, surge, rate):
+    """Foxglove's LocationFix: heading in radians clockwise from north; velocity east,
+    north, up."""
+    s = sc.Scene()
+    s.feed(survey(), T0_NS)
+    n = nav(1.0, 10.0, 20.0, 5.0, heading).model_copy(
+        update={"surge_mps": surge, "depth_rate_mps": rate})
+    fix = dict(s.feed(n, T0_NS))[sc.FIX]
+    assert fix.heading == pytest.approx(heading)
+    v = fix.velocity
+    assert (v.x, v.y, v.z) == pytest.approx((surge * math.sin(heading),
+                                             surge * math.cos(heading), -rate))
+    assert fix.frame_id == sc.VEHICLE
 
 
 def test_without_a_geodetic_origin_there_is_no_fix():
@@ -131,6 +149,94 @@ def test_the_track_is_every_metre_flown_in_pieces_a_late_client_gets_whole():
     steps = [math.dist(a, b) for a, b in itertools.pairwise(pts) if a != b]
     assert min(steps) >= sc.TRACK_STEP_M - 1e-3 and max(steps) < sc.TRACK_STEP_M + 0.5
     assert math.dist(pts[-1], path[-1]) < sc.TRACK_STEP_M + 0.5
+
+
+def apply(shown: dict[str, object], update: SceneUpdate) -> None:
+    """What a Foxglove client keeps of a channel's entities after an update."""
+    for d in update.deletions:
+        if d.type == 1:
+            shown.clear()
+        else:
+            shown.pop(d.id, None)
+    for ent in update.entities:
+        shown[ent.id] = ent
+
+
+def test_a_client_watching_the_track_sees_what_a_late_one_gets():
+    """Piece after piece, the track a client has drawn from the updates as they came has no
+    hole where a piece filled, and its last metres come with the next status."""
+    s = sc.Scene()
+    live: dict[str, object] = {}
+    for k in range(3000):
+        for channel, msg in s.feed(nav(0.1 * k, 0.4 * k, 0.0, 10.0), T0_NS + k):
+            if channel == sc.TRACK:
+                apply(live, msg)
+    for channel, msg in s.feed(FrontseatStatus(t_s=300.5, mode=Mode.SURFACE, mode_since_s=300.0,
+                                               mission_timeout_s=7200), T0_NS):
+        if channel == sc.TRACK:
+            apply(live, msg)
+    late: dict[str, object] = {}
+    apply(late, s.current(sc.TRACK)[0])
+
+    def points(shown):
+        return {k: e.lines[0].points for k, e in shown.items()}
+
+    assert len(late) >= 3 and points(live) == points(late)
+    last = late[f"track:{len(late) - 1}"].lines[0].points[-1]
+    assert last.x == pytest.approx(0.4 * 2999, abs=sc.TRACK_STEP_M)
+
+
+def path(pid: str, kind: str = "transit", mode: str = "append") -> FollowPath:
+    return FollowPath(t_s=1.0, path=Route(path_id=pid, points=np.array(
+        [[0, 0, 10], [50, 0, 10]]), speed_mps=1.5), kind=kind, mode=mode)
+
+
+def progress(pid: str | None, done: list[str]) -> PathProgress:
+    return PathProgress(t_s=2.0, path_id=pid, along_m=1.0, length_m=50.0, cross_track_m=0.0,
+                        queued=0, done=done)
+
+
+def test_paths_show_which_is_flown_and_a_replacement_takes_the_rest_away():
+    s = sc.Scene()
+    shown: dict[str, object] = {}
+
+    def feed(msg) -> None:
+        for channel, m in s.feed(msg, T0_NS):
+            if channel == sc.PATHS:
+                apply(shown, m)
+
+    def state(pid: str) -> str:
+        return {kv.key: kv.value for kv in shown[f"path:{pid}"].metadata}["state"]
+
+    feed(path("hold", "hold"))
+    feed(path("a"))
+    feed(path("b"))
+    feed(progress("hold", []))
+    assert [state(p) for p in ("hold", "a", "b")] == ["flying", "queued", "queued"]
+    feed(progress("a", ["hold"]))
+    assert [state(p) for p in ("hold", "a", "b")] == ["flown", "flying", "queued"]
+    assert shown["path:hold"].lines[0].color.a < shown["path:a"].lines[0].color.a
+    feed(path("c", "inspect", mode="replace"))  # the follower drops a and b for c
+    assert set(shown) == {"path:hold", "path:c"}
+    late: dict[str, object] = {}
+    apply(late, s.current(sc.PATHS)[0])
+    assert late == shown
+
+
+def test_a_mode_too_short_for_the_status_still_shows_in_the_state_plot():
+    s = sc.Scene()
+    modes = []
+    msgs = [FrontseatStatus(t_s=10.0, mode=Mode.BACKSEAT, mode_since_s=5.0,
+                            mission_timeout_s=7200),
+            FrontseatEvent(t_s=10.2, kind="setpoint_timeout", mode=Mode.LOITER,
+                           previous_mode=Mode.BACKSEAT),
+            FrontseatEvent(t_s=10.6, kind="control_granted", mode=Mode.BACKSEAT,
+                           previous_mode=Mode.LOITER),
+            FrontseatStatus(t_s=11.0, mode=Mode.BACKSEAT, mode_since_s=10.6,
+                            mission_timeout_s=7200)]
+    for m in msgs:
+        modes += [p.mode for c, p in s.feed(m, T0_NS) if c == sc.STATE_PLOT]
+    assert modes == ["BACKSEAT", "LOITER", "BACKSEAT"]
 
 
 def test_a_late_client_gets_the_newest_of_each_channel():
