@@ -24,9 +24,10 @@ from schemas.detection import DetectionReport
 from schemas.files import FileError
 from schemas.foxglove import SceneUpdate
 from schemas.geodesy import LocalFrame
+from schemas.log import LogRecord
 from schemas.nav import NavState, Setpoint
 from schemas.report import MissionReport
-from schemas.topics import DETECTION, NAV, SETPOINT, Policy
+from schemas.topics import DETECTION, LOG, NAV, SETPOINT, Policy
 from tests.conftest import REPO, Processes, auv_command, child_env, free_port, join_vehicle
 from tests.helpers import foxglove_schemas
 from tests.helpers.foxglove_ws import SUBPROTOCOL, FoxgloveClient
@@ -152,22 +153,39 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
         assert matched >= 10
 
         # The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
-        # a setpoint on the vehicle's keys, while the crew's setpoints flow.
+        # anything on the vehicle's keys: neither a setpoint nor a log record reaches a
+        # subscriber that hears the crew's own log record, sent beside them.
         bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=cli.client_security(
             "monitor", endpoint)), "auv1")
         heard: list[Setpoint] = []
+        logs: list[LogRecord] = []
         setpoints = crew.subscribe(SETPOINT, policy=Policy.LOSSLESS, capacity=10_000)
-        listening = asyncio.create_task(setpoints.feed(heard.append))
+        records = crew.subscribe(LOG, policy=Policy.LOSSLESS, capacity=10_000, service="check")
+
+        def record(who: str) -> LogRecord:
+            return LogRecord(service="check", vehicle="auv1", level="info", event=who,
+                             wall="2026-12-17T00:00:00Z")
+
+        listening = [asyncio.create_task(setpoints.feed(heard.append)),
+                     asyncio.create_task(records.feed(logs.append))]
         try:
             for _ in range(20):
                 bridge_bus.publisher(SETPOINT).put(Setpoint(
                     t_s=1.0, heading_rad=0.0, depth_m=5.0, surge_mps=1.0, source="foxglove"))
+                bridge_bus.publisher(LOG, service="check").put(record("bridge"))
+                crew.publisher(LOG, service="check").put(record("crew"))
                 await asyncio.sleep(0.05)
-            await asyncio.sleep(1.0)
+            for _ in range(100):  # until the crew's own records are all in
+                if sum(r.event == "crew" for r in logs) == 20:
+                    break
+                await asyncio.sleep(0.1)
         finally:
-            listening.cancel()
+            for t in listening:
+                t.cancel()
             await bridge_bus.close()
-        assert heard and not [s for s in heard if s.source == "foxglove"]
+        assert sum(r.event == "crew" for r in logs) == 20
+        assert not [r for r in logs if r.event == "bridge"]
+        assert not [s for s in heard if s.source == "foxglove"]
 
         returncode = await asyncio.to_thread(run.wait, 240)
         assert returncode == 0, procs.log_of(run)
@@ -200,9 +218,7 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             data = json.loads(message.data)
             assert schema.name == sc.CHANNELS[channel.topic].SCHEMA_NAME
-            # Every scene update, and one in ten of the streams, against the published schema.
-            if schema.name.startswith("foxglove.") and (
-                    schema.name == "foxglove.SceneUpdate" or counts[channel.topic] % 10 == 1):
+            if schema.name.startswith("foxglove."):  # each, against the published schema
                 foxglove_schemas.check(schema.name, data)
             if channel.topic == sc.DETECTION:
                 last_detection = data
