@@ -28,7 +28,7 @@ from dune_frontseat import dune, imc
 from dune_frontseat.link import ImcLink, LinkError
 from dune_frontseat.modes import DuneModes, PlanState
 from dune_frontseat.survey_plan import HANDOVER_ID, waypoints
-from dune_frontseat.translate import local_frame, nav_state, reference
+from dune_frontseat.translate import FixClock, local_frame, nav_state, reference
 from runtime.clock import MasterClock
 from runtime.crew import wait_for_crew
 from runtime.files import write_atomically
@@ -112,6 +112,7 @@ class DuneFrontseat(Service):
         self.nav: NavState | None = None
         self._depths: deque[tuple[float, float]] = deque()  # (t_s, depth_m), the last seconds
         self.frame: LocalFrame | None = None
+        self.fix_clock = FixClock()
         self.setpoint: Setpoint | None = None
         self.dived = asyncio.Event()  # the survey plan has gone to DUNE: mission time runs
         self.ended = asyncio.Event()
@@ -226,7 +227,9 @@ class DuneFrontseat(Service):
             self.frame = local_frame(self.scenario, fix)
         if not self.dived.is_set():
             return
-        t = self.clock.now()
+        t = self.fix_clock.mission_t(es.timestamp, self.clock.now())
+        if self.nav is not None and t < self.nav.t_s:  # never back in time
+            t = self.nav.t_s
         north, east = self.frame.to_local(*fix.position())
         altitude = self.payload.altitude_m(north, east, fix.depth_m)
         nav = nav_state(fix, t, self.frame, altitude)

@@ -78,3 +78,19 @@ def reference(nav: NavState, sp: Setpoint, frame: LocalFrame,
     east = nav.east_m + lookahead_m * math.sin(sp.heading_rad)
     lat, lon = frame.to_geodetic(north, east)
     return ReferencePoint(lat, lon, sp.depth_m, sp.surge_mps)
+
+
+@dataclass
+class FixClock:
+    """The mission time of each of DUNE's fixes, from DUNE's own stamp on it: its offset from
+    our clock is taken at the first fix, so that fixes read late (a busy bridge, TCP handing
+    over a second's worth at once) keep the times the vehicle had them at."""
+
+    offset_s: float | None = None
+
+    def mission_t(self, stamp_s: float, now_s: float) -> float:
+        if stamp_s <= 0:  # not stamped: when it came is all there is
+            return now_s
+        if self.offset_s is None:
+            self.offset_s = now_s - stamp_s
+        return stamp_s + self.offset_s

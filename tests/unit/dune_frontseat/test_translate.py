@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from dune_frontseat.survey_plan import waypoints
-from dune_frontseat.translate import Fix, local_frame, nav_state, reference
+from dune_frontseat.translate import Fix, FixClock, local_frame, nav_state, reference
 from schemas.geodesy import LocalFrame
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
@@ -81,3 +82,19 @@ def test_the_survey_plan_flies_our_own_legs_in_order():
         assert (p.depth_m, p.speed_mps) == (sc.survey.depth, sc.vehicle.speed)
     assert len({p.maneuver_id for p in points}) == len(points)  # ids are unique
     assert not any(p.maneuver_id.startswith("lane1.") for p in points)
+
+
+@given(stamps=st.lists(st.floats(0.05, 0.15), min_size=5, max_size=200),
+       delays=st.lists(st.floats(0.0, 3.0), min_size=200, max_size=200),
+       start=st.floats(1e9, 2e9))
+def test_fixes_read_late_keep_the_times_they_were_made(stamps, delays, start):
+    """DUNE stamps each fix; the bridge may read them late, in bursts. Their mission times
+    are the stamps' spacing from the first, whatever the delays."""
+    clock = FixClock()
+    made = start + np.cumsum(stamps)
+    lag = np.maximum.accumulate(np.asarray(delays[: len(made)]))  # read in order, later and later
+    times = [clock.mission_t(float(m), float(m - made[0] + lag[k]))
+             for k, m in enumerate(made)]
+    assert np.allclose(np.diff(times), np.diff(made), atol=1e-6)
+    assert times[0] == pytest.approx(lag[0], abs=1e-6)  # the first is taken as read
+    assert clock.mission_t(-1.0, 42.0) == 42.0  # an unstamped fix: when it came
