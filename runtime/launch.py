@@ -12,6 +12,7 @@ closes; what a killed launcher leaves, the next one on that endpoint ends (`secu
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import signal
@@ -26,7 +27,7 @@ import structlog
 
 from runtime import plugins, security
 from runtime.bus import Bus, BusConfig, BusError
-from runtime.runner import EXIT_CONFIG
+from runtime.runner import DUMP_STACKS, EXIT_CONFIG
 from runtime.service import Service
 from schemas.files import FileError
 from schemas.launch import LaunchFile, ServiceSpec
@@ -35,6 +36,7 @@ from schemas.system import CLOCK, PRESENCE, SYSTEM_TOPICS
 from schemas.topic import QueryTopic, Topic
 
 TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
+STACKS_WAIT_S = 1.0  # for a stuck service to write its stacks before SIGTERM
 DRAIN_S = 1.0  # after a service exits, its last output is read this long at most
 # What stops a launcher cleanly (a closed terminal too); only SIGKILL leaves anything, for the
 # next launcher on the endpoint to clean up.
@@ -418,6 +420,12 @@ class Supervisor:
             if await wait_exit(proc, wait_s) is not None:
                 break
             self.log.warning("service_stop_slow", instance=child.spec.name, signal=sig.name)
+            if sig is signal.SIGINT:
+                # Deaf to Ctrl-C: its event loop is stuck somewhere. Its stacks say where
+                # (the service alone: its workers would die of the signal).
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(proc.pid, DUMP_STACKS)
+                await asyncio.sleep(STACKS_WAIT_S)
         code = await wait_exit(proc)
         # Anything it started and left in its group goes too.
         kill_group(proc.pid)

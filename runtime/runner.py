@@ -8,6 +8,7 @@ on SIGINT or SIGTERM (or when a supervising launcher goes away) stops all of it.
 from __future__ import annotations
 
 import asyncio
+import faulthandler
 import os
 import signal
 import socket
@@ -116,12 +117,18 @@ async def _watch_parent() -> None:
         pass
 
 
+DUMP_STACKS = signal.SIGUSR1
+
+
 async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) -> int:
     """Run one service until it finishes or is told to stop; the process's exit status."""
     tap = logging_setup.LogTap()
     logging_setup.configure(
         service=config.name, vehicle=config.vehicle, level=config.log_level, tap=tap
     )
+    # SIGUSR1: every thread's stack to stderr, from C, so even a loop stuck in a call shows
+    # where (the launcher asks for it when a service will not stop).
+    faulthandler.register(DUMP_STACKS, file=sys.stderr, all_threads=True)
     log = structlog.get_logger(config.name)
     health = _Health(config.name)
     me = asyncio.current_task()

@@ -151,3 +151,20 @@ class Flooder(Service):
             seq += 1
             if seq % 100 == 0:
                 await asyncio.sleep(0)
+
+
+def hang_in_a_call() -> None:
+    """Stand for a call that never returns (a blocked write, a lock that is never freed)."""
+    while True:
+        time.sleep(3600)
+
+
+class Stuck(Service):
+    """Gets ready, then blocks its event loop in a call: Ctrl-C never gets through."""
+
+    name = "stuck"
+
+    async def run(self) -> None:
+        self.ctx.ready()
+        await asyncio.sleep(0.2)
+        hang_in_a_call()

@@ -153,3 +153,31 @@ def test_bad_launch_file_names_the_field(tmp_path: Path):
     assert "services[0].restart" in res.stderr
     assert "Traceback" not in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_a_service_deaf_to_ctrl_c_says_where_it_is_stuck(tmp_path: Path):
+    """Its stacks, dumped at the launcher's asking before SIGTERM, name the call its event
+    loop is stuck in; and it is stopped all the same."""
+    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
+            "services": [{"name": "stuck", "service": f"{SERVICES}:Stuck", "clock": "wall",
+                          "stop_timeout_s": 2.0}]}
+    path = tmp_path / "launch.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "launch.log"
+    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
+                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    log = LaunchLog(out)
+    try:
+        log.wait(lambda r: r.get("event") == "service_ready" and r.get("service") == "stuck")
+        time.sleep(1.0)  # into its call
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(60) == 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    lines = [r.get("line", "") for r in log.events("output") if r.get("service") == "stuck"]
+    assert any("hang_in_a_call" in line for line in lines), out.read_text()[-3000:]
+    slow = [r["signal"] for r in log.events("service_stop_slow")]
+    assert slow[0] == "SIGINT"
