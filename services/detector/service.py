@@ -35,7 +35,7 @@ from services.detector.spool import Replay, Spool
 
 BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
-SURVEY_PINGS_WAIT_S = 0.5  # wall: for the survey's last pings after its end is announced
+BATCH_POLL_S = 0.05
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
 
 _detection: Detection | None = None  # the worker process's own, for the whole mission
@@ -85,6 +85,9 @@ class DetectorParams(Model):
     mission: MissionSpec = Field(default_factory=MissionSpec)
     max_soundings: int = Field(30_000_000, gt=0, description="kept at most; then pings dropped")
     seed: int = Field(0, ge=0)
+    survey_pings_wait_s: float = Field(
+        0.5, gt=0, description="wall s: how long the survey's report waits for the survey's "
+        "last pings once its end is announced (they may still be on their way)")
     spool: str | None = Field(None, description="the run's spool file: every sounding and "
                               "step, appended; a restarted detector carries on from it")
 
@@ -197,22 +200,34 @@ class Detector(Service):
     async def _stream(self) -> None:
         """Batches of pings to the worker as they come, so that the grid keeps up and a
         report needs only the last cells. Until the survey's end is known, the newest few
-        pings wait: they may turn out to be the backseat's, not the survey's."""
+        pings wait: they may turn out to be the backseat's, not the survey's. Every turn
+        waits for something: a turn that did not would hold the event loop, and with it the
+        pings the survey's report waits for, the health records and the signals."""
         while True:
-            started = time.monotonic()
-            # A batch every BATCH_WALL_S, sooner when it is big: polled, as pings come fast.
-            while (self.buffer.waiting_soundings < BATCH_SOUNDINGS  # noqa: ASYNC110
-                   and time.monotonic() - started < BATCH_WALL_S):
-                await asyncio.sleep(0.05)
+            await self._batch_due()
+            if self._survey_pending():
+                await self.surveyed.wait()  # the survey's report takes what is left
+                continue
             async with self.lock:
-                if self.surveyed.is_set():
-                    cut = None
-                elif self._survey_cut is None:
-                    cut = self.buffer.last_seq - UNSURE_PINGS
-                else:
-                    continue  # the survey's report is being made: it takes what is left
+                if self._survey_pending():
+                    continue  # its end came while the lock was taken
+                cut = None if self.surveyed.is_set() else self.buffer.last_seq - UNSURE_PINGS
                 if self.buffer.waiting_up_to(cut):
                     await self._fed(cut, False)
+
+    async def _batch_due(self) -> None:
+        """Sleep until a batch is due: every BATCH_WALL_S, sooner when it is big. Polled, as
+        pings come fast; always sleeps at least once."""
+        started = time.monotonic()
+        while True:
+            await asyncio.sleep(BATCH_POLL_S)
+            if (self.buffer.waiting_soundings >= BATCH_SOUNDINGS
+                    or time.monotonic() - started >= BATCH_WALL_S):
+                return
+
+    def _survey_pending(self) -> bool:
+        """The survey's end is announced and its report not yet made."""
+        return self._survey_cut is not None and not self.surveyed.is_set()
 
     _survey_cut: int | None = None  # the survey's last ping, once its end is announced
 
@@ -225,15 +240,17 @@ class Detector(Service):
         else:
             return  # the bus closed first
         announced = time.perf_counter()
+        wait_s = self.params.survey_pings_wait_s
         self.heard_t_s = max(self.heard_t_s, ev.t_s)
         self._survey_cut = ev.pings if ev.pings is not None else self.buffer.last_seq
         with self.ctx.computing("detect"):
             if ev.pings is not None:  # its last pings may still be on their way
                 while (self.buffer.last_seq < ev.pings
-                       and time.perf_counter() - announced < SURVEY_PINGS_WAIT_S):
+                       and time.perf_counter() - announced < wait_s):
                     self.arrived.clear()
                     try:
-                        await asyncio.wait_for(self.arrived.wait(), SURVEY_PINGS_WAIT_S)
+                        await asyncio.wait_for(self.arrived.wait(),
+                                               wait_s - (time.perf_counter() - announced))
                     except TimeoutError:
                         break
             b = self.buffer

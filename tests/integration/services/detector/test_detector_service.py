@@ -11,13 +11,25 @@ import pytest
 
 from runtime.bus import Bus
 from runtime.codec import encode, encoding_of
+from schemas.clock import ClockTick
+from schemas.compute import ComputeState
 from schemas.detection import DetectionReport, DetectRequest
+from schemas.frontseat import FrontseatEvent, Mode
 from schemas.geometry import contains
 from schemas.health import Health
 from schemas.mission import MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.scenario import Scenario
-from schemas.topics import BATHYMETRY, DETECT, DETECTION, HEALTH, MULTIBEAM
+from schemas.topics import (
+    BATHYMETRY,
+    CLOCK,
+    COMPUTE,
+    DETECT,
+    DETECTION,
+    FRONTSEAT_EVENT,
+    HEALTH,
+    MULTIBEAM,
+)
 from sim_frontseat.world import World
 from tests.conftest import start_service
 from tests.helpers.backseat import start_frontseat
@@ -120,3 +132,53 @@ async def test_the_detector_finds_the_target_and_the_skipped_lane(procs, endpoin
     assert again.targets[0].found_t_s == pytest.approx(report.t_s)
     published = await reports.next(timeout_s=10)
     assert published.seq == 1
+
+
+async def test_a_burst_of_pings_after_the_survey_end_does_not_stall_the_detector(
+        procs, endpoint, client: Bus):
+    """The survey's end is announced, and then its last pings come in a burst, more than a
+    batch, while the report waits for them: the detector keeps turning (its health goes on)
+    and reports every sounding. It once spun in its batching loop here, deaf even to SIGINT."""
+    params = {"mission": MissionSpec.from_scenario(SCENARIO).model_dump(mode="json"),
+              "survey_pings_wait_s": 4.0}
+    ticks = client.subscribe(CLOCK)
+    compute = client.subscribe(COMPUTE)
+    health = client.subscribe(HEALTH, service="detector")
+    reports = client.subscribe(DETECTION)
+    start_service(procs, endpoint, "tests.helpers.services:ClockMaster", "--clock", "wall",
+                  name="clockmaster")
+    start_service(procs, endpoint, "detector", "--params", json.dumps(params),
+                  name="detector")
+    while (await health.next(timeout_s=60)).state != "running":
+        pass
+
+    # Announced first: 1000 survey pings, of which only the first 400 ever come, so the
+    # report waits its whole 4 s for the rest.
+    tick: ClockTick = await ticks.next(timeout_s=10)
+    client.publisher(FRONTSEAT_EVENT).put(FrontseatEvent(
+        t_s=tick.t_s, kind="survey_done", mode=Mode.HANDOVER, previous_mode=Mode.SURVEY,
+        pings=1000))
+    while True:  # the detector has heard it: it computes the survey's report
+        state: ComputeState = await compute.next(timeout_s=20)
+        if state.service == "detector" and state.jobs:
+            break
+
+    rng = np.random.default_rng(3)
+    beams, count = 256, 400
+    across = np.linspace(-40.0, 40.0, beams)
+    pub = client.publisher(MULTIBEAM)
+    for seq in range(1, count + 1):
+        north = 10.0 + 0.4 * seq  # all inside the area
+        soundings = np.column_stack([np.full(beams, north), 100.0 + across,
+                                     32.0 + rng.normal(0.0, 0.02, beams)]).astype(np.float32)
+        pub.put(MultibeamPing(t_s=tick.t_s, seq=seq, north_m=north, east_m=100.0, depth_m=8.0,
+                              heading_rad=0.0, beams=beams, soundings=soundings))
+
+    # While the report waits for the missing pings, the service goes on living.
+    alive = 0
+    while alive < 3:
+        rec: Health = await health.next(timeout_s=10)
+        alive += rec.state == "running"
+    report: DetectionReport = await reports.next(timeout_s=60)
+    assert report.during == "survey"
+    assert report.soundings == beams * count
