@@ -30,6 +30,10 @@ from schemas.system import CLOCK, HEALTH, LOG
 HEALTH_PERIOD_S = 1.0  # wall: health is for operators, not mission logic
 LOG_FLUSH_S = 0.2
 READY_WARN_S = 10.0  # wall: a service not ready by then is probably missing ctx.ready()
+# Wall: an event loop kept from its turns this long is stuck in a call (nothing a service
+# does on its loop takes a second), and its stacks are dumped while it still is.
+STALL_S = 5.0
+STALL_CHECK_S = 1.0
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -108,6 +112,26 @@ async def _warn_unless_ready(ctx: Context, log: Any) -> None:
                     hint="the service has not called ctx.ready(): nobody sees it as up")
 
 
+async def _watch_stalls(log: Any) -> None:
+    """Re-armed every STALL_CHECK_S by the loop itself, faulthandler's own thread dumps every
+    thread's stack to stderr (the run's log) once the loop has been away for STALL_S: where a
+    blocked loop is stuck, mid-mission, with no signal needed. If it comes back, it says for
+    how long."""
+    try:
+        last = time.monotonic()
+        while True:
+            faulthandler.dump_traceback_later(STALL_S, file=sys.stderr)
+            await asyncio.sleep(STALL_CHECK_S)
+            now = time.monotonic()
+            late_s = now - last - STALL_CHECK_S
+            if late_s >= STALL_S:
+                log.warning("loop_stalled", stalled_s=round(late_s, 1),
+                            hint="its stacks, dumped during the stall, are in the output")
+            last = now
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+
+
 async def _watch_parent() -> None:
     """Return when stdin reaches EOF: the launcher that started us is gone."""
     loop = asyncio.get_running_loop()
@@ -173,10 +197,12 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     status = EXIT_OK
     try:
         async with asyncio.TaskGroup() as tg:
-            aux = [
-                tg.create_task(_publish_health(bus, health, clock, ctx_ref)),
-                tg.create_task(_forward_logs(bus, tap, config.name, config.vehicle)),
-            ] if announce else []
+            aux = [tg.create_task(_watch_stalls(log))]
+            if announce:
+                aux += [
+                    tg.create_task(_publish_health(bus, health, clock, ctx_ref)),
+                    tg.create_task(_forward_logs(bus, tap, config.name, config.vehicle)),
+                ]
             if isinstance(clock, FollowerClock):
                 aux.append(tg.create_task(clock.follow(aiter(bus.subscribe(CLOCK)))))
             if config.supervised:

@@ -159,6 +159,28 @@ def hang_in_a_call() -> None:
         time.sleep(3600)
 
 
+def block_the_loop(wall_s: float) -> None:
+    """Stand for a call that blocks for a while and then returns (a slow disk, a full pipe)."""
+    time.sleep(wall_s)
+
+
+class StallParams(Model):
+    stall_s: float = Field(7.0, gt=0)
+
+
+class Stall(Service):
+    """Gets ready, then blocks its event loop once for `stall_s` wall seconds, and runs on."""
+
+    name = "stall"
+    Params = StallParams
+
+    async def run(self) -> None:
+        self.ctx.ready()
+        await asyncio.sleep(0.5)
+        block_the_loop(self.params.stall_s)
+        await until_cancelled()
+
+
 class Stuck(Service):
     """Gets ready, then blocks its event loop in a call: Ctrl-C never gets through."""
 

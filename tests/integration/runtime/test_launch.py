@@ -181,3 +181,32 @@ def test_a_service_deaf_to_ctrl_c_says_where_it_is_stuck(tmp_path: Path):
     assert any("hang_in_a_call" in line for line in lines), out.read_text()[-3000:]
     slow = [r["signal"] for r in log.events("service_stop_slow")]
     assert slow[0] == "SIGINT"
+
+
+def test_a_service_whose_loop_stalls_says_where_while_it_is_stalled(tmp_path: Path):
+    """A call that holds the event loop for 7 s: with no signal sent, the stacks come out
+    during the stall and name the call; once the loop is back, it says how long it was away,
+    and it still stops on Ctrl-C."""
+    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
+            "services": [{"name": "stall", "service": f"{SERVICES}:Stall", "clock": "wall",
+                          "params": {"stall_s": 7.0}}]}
+    path = tmp_path / "launch.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "launch.log"
+    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
+                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    log = LaunchLog(out)
+    try:
+        stalled = log.wait(lambda r: r.get("event") == "loop_stalled", timeout_s=60)
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(60) == 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert 5.0 <= stalled["stalled_s"] <= 7.5
+    mine = [r for r in log.records if r.get("service") == "stall"]
+    dumped = [k for k, r in enumerate(mine) if "block_the_loop" in r.get("line", "")]
+    assert dumped and dumped[0] < mine.index(stalled), out.read_text()[-3000:]
+    assert not log.events("service_stop_slow")
