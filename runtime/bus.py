@@ -226,7 +226,10 @@ class RawSample:
 
 class RawSubscription(_Stream[RawSample]):
     """Every sample under a key expression as it came, undecoded: for recorders and tools
-    that must keep what was said, good or bad. Lossless."""
+    that must keep what was said, good or bad. Lossless, and only other sessions' samples:
+    this session's own are delivered inside its put, on the loop's thread, so once a
+    subscriber that fell behind has Zenoh's thread waiting for room, a put of its own would
+    wait for the loop, which alone makes room."""
 
     def __init__(self, bus: Bus, key_expr: str, capacity: int) -> None:
         self.key = key_expr
@@ -242,7 +245,8 @@ class RawSubscription(_Stream[RawSample]):
             counters=bus._counters(key_expr, "in"), decode=raw, key_of=lambda s: key_expr,
             on_reject=lambda s, e: None)
         self._sub = bus.session.declare_subscriber(
-            key_expr, zenoh.handlers.Callback(self._channel.push, indirect=True))
+            key_expr, zenoh.handlers.Callback(self._channel.push, indirect=True),
+            allowed_origin=zenoh.Locality.REMOTE)
         bus._closeables.append(self)
 
     def __aiter__(self) -> AsyncIterator[RawSample]:
@@ -473,7 +477,8 @@ class Bus:
 
     def subscribe_raw(self, key_expr: str | None = None, *,
                       capacity: int = 65536) -> RawSubscription:
-        """Every sample under `key_expr` (default: all of this vehicle's keys), undecoded."""
+        """Every sample under `key_expr` (default: all of this vehicle's keys) that another
+        session sent, undecoded."""
         return RawSubscription(self, key_expr or f"auv/{self.vehicle}/**", capacity)
 
     # -- queries ---------------------------------------------------------------------------

@@ -153,6 +153,38 @@ class Flooder(Service):
                 await asyncio.sleep(0)
 
 
+class SelfListenerParams(Model):
+    capacity: int = Field(4, gt=0)
+    puts: int = Field(2000, gt=0)
+
+
+class SelfListener(Service):
+    """Listens to every key with little room and does not read, as a recorder that fell
+    behind, while it publishes reports of its own; then reads until it hears another
+    session's STATE, and reports how many of its own samples it was given."""
+
+    name = "selflistener"
+    Params = SelfListenerParams
+    reads = (STATE,)
+    writes = (REPORT,)
+
+    async def run(self) -> None:
+        raw = self.ctx.bus.subscribe_raw(capacity=self.params.capacity)
+        pub = self.ctx.publisher(REPORT, service=self.ctx.name)
+        self.ctx.ready()
+        for seq in range(self.params.puts):
+            pub.put(Probe(seq=seq))
+            if seq % 100 == 0:
+                await asyncio.sleep(0)
+        own, state = 0, STATE.key(self.ctx.vehicle)
+        async for sample in raw:
+            own += sample.key == pub.key
+            if sample.key == state:
+                break
+        pub.put(Probe(seq=self.params.puts, note=f"own {own}"))
+        await until_cancelled()
+
+
 def hang_in_a_call() -> None:
     """Stand for a call that never returns (a blocked write, a lock that is never freed)."""
     while True:

@@ -198,3 +198,21 @@ async def test_close_does_not_hang_while_zenoh_waits_for_room(procs, endpoint, r
     await bus.close()
     assert time.monotonic() - t0 < 5.0
     assert first.seq >= 0
+
+
+async def test_a_raw_listener_that_fell_behind_does_not_block_its_own_puts(
+        procs, endpoint, client: Bus):
+    """A lossless subscription to every key, full and not read (a recorder behind), would
+    once block the same process's own puts, and its loop for good: it hears only others."""
+    reports = client.subscribe(REPORT, service="selflistener")
+    start_service(procs, endpoint, f"{SERVICES}:SelfListener", "--clock", "wall")
+    first: Probe = await reports.next(timeout_s=30)
+    state = client.publisher(STATE)
+    nav = NavState(t_s=0.0, north_m=0.0, east_m=0.0, depth_m=1.0, altitude_m=30.0,
+                   heading_rad=0.0, surge_mps=0.0, depth_rate_mps=0.0, yaw_rate_rps=0.0)
+    got = [first]
+    while got[-1].seq < 2000:
+        state.put(nav)  # for when it reads again
+        got.append(await reports.next(timeout_s=10))
+    assert [p.seq for p in got] == list(range(first.seq, 2001))
+    assert got[-1].note == "own 0"
