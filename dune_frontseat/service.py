@@ -96,7 +96,8 @@ class DuneFrontseat(Service):
         p = self.params
         self.scenario = p.scenario
         try:
-            binary = Path(p.dune_binary) if p.dune_binary else dune.binary()
+            # A first build takes minutes: off the loop, which meanwhile answers for health.
+            binary = Path(p.dune_binary) if p.dune_binary else await asyncio.to_thread(dune.binary)
         except dune.DuneUnavailable as exc:
             raise RuntimeError(str(exc)) from None
         if not dune.in_private_network():

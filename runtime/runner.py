@@ -112,24 +112,35 @@ async def _warn_unless_ready(ctx: Context, log: Any) -> None:
                     hint="the service has not called ctx.ready(): nobody sees it as up")
 
 
-async def _watch_stalls(log: Any) -> None:
+async def _watch_stalls(log: Any, dump: bool) -> None:
     """Re-armed every STALL_CHECK_S by the loop itself, faulthandler's own thread dumps every
     thread's stack to stderr (the run's log) once the loop has been away for STALL_S: where a
-    blocked loop is stuck, mid-mission, with no signal needed. If it comes back, it says for
-    how long."""
+    blocked loop is stuck, mid-mission, with no signal needed. When it comes back, it says
+    for how long. A process stopped and continued (SIGSTOP, Ctrl-Z) was away too, but not
+    stuck: its stacks may still come out as it resumes; its log then says it was stopped."""
+    loop = asyncio.get_running_loop()
+    resumed: list[float] = []
+    loop.add_signal_handler(signal.SIGCONT, lambda: resumed.append(time.monotonic()))
     try:
-        last = time.monotonic()
         while True:
-            faulthandler.dump_traceback_later(STALL_S, file=sys.stderr)
+            armed = time.monotonic()
+            if dump:
+                faulthandler.dump_traceback_later(STALL_S, file=sys.stderr)
             await asyncio.sleep(STALL_CHECK_S)
-            now = time.monotonic()
-            late_s = now - last - STALL_CHECK_S
-            if late_s >= STALL_S:
-                log.warning("loop_stalled", stalled_s=round(late_s, 1),
-                            hint="its stacks, dumped during the stall, are in the output")
-            last = now
+            away_s = time.monotonic() - armed
+            if away_s < STALL_S:
+                continue
+            await asyncio.sleep(0.1)  # for a SIGCONT's handler, behind the timer in the loop
+            if resumed and resumed[-1] >= armed:
+                log.info("process_resumed", away_s=round(away_s, 1))
+            else:
+                log.warning("loop_stalled", away_s=round(away_s, 1),
+                            hint="its stacks, dumped during the stall, are in the output"
+                            if dump else "held in a call")
     finally:
-        faulthandler.cancel_dump_traceback_later()
+        loop.remove_signal_handler(signal.SIGCONT)
+        if dump:
+            faulthandler.cancel_dump_traceback_later()
 
 
 async def _watch_parent() -> None:
@@ -197,7 +208,9 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     status = EXIT_OK
     try:
         async with asyncio.TaskGroup() as tg:
-            aux = [tg.create_task(_watch_stalls(log))]
+            # Dumped into a launcher's log, or a file; not over a terminal's display.
+            dump = config.supervised or not sys.stderr.isatty()
+            aux = [tg.create_task(_watch_stalls(log, dump))]
             if announce:
                 aux += [
                     tg.create_task(_publish_health(bus, health, clock, ctx_ref)),

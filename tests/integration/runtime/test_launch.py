@@ -205,8 +205,38 @@ def test_a_service_whose_loop_stalls_says_where_while_it_is_stalled(tmp_path: Pa
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert 5.0 <= stalled["stalled_s"] <= 7.5
+    assert 6.0 <= stalled["away_s"] <= 9.0  # a 1 s sleep, held for 7 s
     mine = [r for r in log.records if r.get("service") == "stall"]
     dumped = [k for k, r in enumerate(mine) if "block_the_loop" in r.get("line", "")]
     assert dumped and dumped[0] < mine.index(stalled), out.read_text()[-3000:]
     assert not log.events("service_stop_slow")
+
+
+def test_a_service_stopped_and_continued_says_so_and_not_that_it_stalled(tmp_path: Path):
+    """SIGSTOP for 6.5 s, then SIGCONT: the loop was away, but not stuck in a call."""
+    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
+            "services": [{"name": "echo", "service": f"{SERVICES}:Echo", "clock": "wall"}]}
+    path = tmp_path / "launch.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "launch.log"
+    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
+                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    log = LaunchLog(out)
+    try:
+        started = log.wait(lambda r: r.get("event") == "service_started"
+                           and r.get("service") == "echo")
+        log.wait(lambda r: r.get("event") == "service_ready" and r.get("service") == "echo")
+        os.kill(started["pid"], signal.SIGSTOP)
+        time.sleep(6.5)
+        os.kill(started["pid"], signal.SIGCONT)
+        resumed = log.wait(lambda r: r.get("event") == "process_resumed")
+        time.sleep(1.5)  # a loop_stalled would come within a check or two
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(60) == 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert resumed["away_s"] >= 6.5
+    assert not log.events("loop_stalled")

@@ -3,7 +3,7 @@ supervisor, in the orders DUNE says them (no DUNE here: states come in by name).
 
 from __future__ import annotations
 
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from dune_frontseat.modes import DuneModes, PlanState
@@ -103,13 +103,16 @@ def test_a_plan_that_fails_during_the_survey_surfaces_and_says_dunes_reason():
 
 
 @given(t=st.floats(0.0, 2000.0))
+@example(t=SCENARIO.frontseat.mission_timeout - 0.5)  # the second call is the one that fires
 def test_the_mission_timer_surfaces_once_whatever_the_mode(t):
     m = at_handover()
-    fired = [m.timer(t), m.timer(t + 1.0)]
-    if t >= SCENARIO.frontseat.mission_timeout:
-        assert fired == [True, False] and m.mode is Mode.SURFACE
-    else:
-        assert fired[0] is False and m.mode is Mode.HANDOVER
+    timeout = SCENARIO.frontseat.mission_timeout
+    first = m.timer(t)
+    assert first == (t >= timeout)
+    assert m.mode is (Mode.SURFACE if first else Mode.HANDOVER)
+    second = m.timer(t + 1.0)
+    assert second == (t < timeout <= t + 1.0)  # once only
+    assert m.mode is (Mode.SURFACE if first or second else Mode.HANDOVER)
 
 
 @given(states=st.lists(st.sampled_from(["WAIT", "GOTO", "LOITER", "HOVER", "ELEVATOR",

@@ -351,8 +351,6 @@ async def test_a_recorded_mission_replays_the_same_messages_in_the_same_order(tm
     assert res.returncode == 2 and "not an MCAP recording" in res.stderr
     assert "Traceback" not in res.stderr
     again = per_key(second)
-    again.pop("auv/auv1/health/again", None)  # its own health, not the recording's
-    again.pop("auv/auv1/log/again", None)
     assert set(again) == set(original)
     for key, payloads in original.items():
         assert again[key] == payloads, key  # same count, same bytes, same order
