@@ -7,6 +7,8 @@ import os
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -61,6 +63,26 @@ class LaunchLog:
     def events(self, name: str) -> list[dict]:
         self.poll()
         return [r for r in self.records if r.get("event") == name]
+
+
+@contextmanager
+def launched(tmp_path: Path, service: dict) -> Iterator[tuple[subprocess.Popen, LaunchLog]]:
+    """`auv launch` of one service (a launch-file entry) on a free port, and its log; the
+    launcher's group is killed at the end if it is still up."""
+    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
+            "services": [service]}
+    path = tmp_path / "launch.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    out = tmp_path / "launch.log"
+    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
+                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        yield proc, LaunchLog(out)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 @pytest.fixture
@@ -158,72 +180,37 @@ def test_bad_launch_file_names_the_field(tmp_path: Path):
 def test_a_service_deaf_to_ctrl_c_says_where_it_is_stuck(tmp_path: Path):
     """Its stacks, dumped at the launcher's asking before SIGTERM, name the call its event
     loop is stuck in; and it is stopped all the same."""
-    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
-            "services": [{"name": "stuck", "service": f"{SERVICES}:Stuck", "clock": "wall",
-                          "stop_timeout_s": 2.0}]}
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "launch.log"
-    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
-                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    log = LaunchLog(out)
-    try:
+    with launched(tmp_path, {"name": "stuck", "service": f"{SERVICES}:Stuck", "clock": "wall",
+                             "stop_timeout_s": 2.0}) as (proc, log):
         log.wait(lambda r: r.get("event") == "service_ready" and r.get("service") == "stuck")
         time.sleep(1.0)  # into its call
         os.killpg(proc.pid, signal.SIGINT)
         assert proc.wait(60) == 0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     lines = [r.get("line", "") for r in log.events("output") if r.get("service") == "stuck"]
-    assert any("hang_in_a_call" in line for line in lines), out.read_text()[-3000:]
+    assert any("hang_in_a_call" in line for line in lines), log.path.read_text()[-3000:]
     slow = [r["signal"] for r in log.events("service_stop_slow")]
     assert slow[0] == "SIGINT"
-
 
 def test_a_service_whose_loop_stalls_says_where_while_it_is_stalled(tmp_path: Path):
     """A call that holds the event loop for 7 s: with no signal sent, the stacks come out
     during the stall and name the call; once the loop is back, it says how long it was away,
     and it still stops on Ctrl-C."""
-    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
-            "services": [{"name": "stall", "service": f"{SERVICES}:Stall", "clock": "wall",
-                          "params": {"stall_s": 7.0}}]}
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "launch.log"
-    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
-                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    log = LaunchLog(out)
-    try:
+    with launched(tmp_path, {"name": "stall", "service": f"{SERVICES}:Stall", "clock": "wall",
+                             "params": {"stall_s": 7.0}}) as (proc, log):
         stalled = log.wait(lambda r: r.get("event") == "loop_stalled", timeout_s=60)
         os.killpg(proc.pid, signal.SIGINT)
         assert proc.wait(60) == 0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     assert 6.0 <= stalled["away_s"] <= 9.0  # a 1 s sleep, held for 7 s
     mine = [r for r in log.records if r.get("service") == "stall"]
     dumped = [k for k, r in enumerate(mine) if "block_the_loop" in r.get("line", "")]
-    assert dumped and dumped[0] < mine.index(stalled), out.read_text()[-3000:]
+    assert dumped and dumped[0] < mine.index(stalled), log.path.read_text()[-3000:]
     assert not log.events("service_stop_slow")
 
 
 def test_a_service_stopped_and_continued_says_so_and_not_that_it_stalled(tmp_path: Path):
     """SIGSTOP for 6.5 s, then SIGCONT: the loop was away, but not stuck in a call."""
-    spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
-            "services": [{"name": "echo", "service": f"{SERVICES}:Echo", "clock": "wall"}]}
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "launch.log"
-    proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
-                            stdin=subprocess.DEVNULL, stdout=out.open("w"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    log = LaunchLog(out)
-    try:
+    with launched(tmp_path, {"name": "echo", "service": f"{SERVICES}:Echo",
+                             "clock": "wall"}) as (proc, log):
         started = log.wait(lambda r: r.get("event") == "service_started"
                            and r.get("service") == "echo")
         log.wait(lambda r: r.get("event") == "service_ready" and r.get("service") == "echo")
@@ -234,9 +221,5 @@ def test_a_service_stopped_and_continued_says_so_and_not_that_it_stalled(tmp_pat
         time.sleep(1.5)  # a loop_stalled would come within a check or two
         os.killpg(proc.pid, signal.SIGINT)
         assert proc.wait(60) == 0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     assert resumed["away_s"] >= 6.5
     assert not log.events("loop_stalled")
