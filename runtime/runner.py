@@ -119,8 +119,13 @@ async def _watch_stalls(log: Any, dump: bool) -> None:
     for how long. A process stopped and continued (SIGSTOP, Ctrl-Z) was away too, but not
     stuck: its stacks may still come out as it resumes; its log then says it was stopped."""
     loop = asyncio.get_running_loop()
-    resumed: list[float] = []
-    loop.add_signal_handler(signal.SIGCONT, lambda: resumed.append(time.monotonic()))
+    resumed_at = 0.0  # monotonic s of the last SIGCONT
+
+    def on_continued() -> None:
+        nonlocal resumed_at
+        resumed_at = time.monotonic()
+
+    loop.add_signal_handler(signal.SIGCONT, on_continued)
     try:
         while True:
             armed = time.monotonic()
@@ -131,7 +136,7 @@ async def _watch_stalls(log: Any, dump: bool) -> None:
             if away_s < STALL_S:
                 continue
             await asyncio.sleep(0.1)  # for a SIGCONT's handler, behind the timer in the loop
-            if resumed and resumed[-1] >= armed:
+            if resumed_at >= armed:
                 log.info("process_resumed", away_s=round(away_s, 1))
             else:
                 log.warning("loop_stalled", away_s=round(away_s, 1),

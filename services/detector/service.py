@@ -240,17 +240,16 @@ class Detector(Service):
         else:
             return  # the bus closed first
         announced = time.perf_counter()
-        wait_s = self.params.survey_pings_wait_s
+        deadline = announced + self.params.survey_pings_wait_s
         self.heard_t_s = max(self.heard_t_s, ev.t_s)
         self._survey_cut = ev.pings if ev.pings is not None else self.buffer.last_seq
         with self.ctx.computing("detect"):
             if ev.pings is not None:  # its last pings may still be on their way
                 while (self.buffer.last_seq < ev.pings
-                       and time.perf_counter() - announced < wait_s):
+                       and (left_s := deadline - time.perf_counter()) > 0):
                     self.arrived.clear()
                     try:
-                        await asyncio.wait_for(self.arrived.wait(),
-                                               wait_s - (time.perf_counter() - announced))
+                        await asyncio.wait_for(self.arrived.wait(), left_s)
                     except TimeoutError:
                         break
             b = self.buffer

@@ -66,47 +66,18 @@ class LaunchLog:
 
 
 @contextmanager
-def launched(tmp_path: Path, service: dict) -> Iterator[tuple[subprocess.Popen, LaunchLog]]:
-    """`auv launch` of one service (a launch-file entry) on a free port, and its log; the
-    launcher's group is killed at the end if it is still up."""
+def launched(tmp_path: Path, *services: dict) -> Iterator[tuple[subprocess.Popen, LaunchLog]]:
+    """`auv launch` of these services (launch-file entries) on a free port, and its log. At
+    the end the launcher's group is killed if it is still up, and then any service it spawned
+    that is (each runs in a group of its own)."""
     spec = {"vehicle": "t1", "router": {"listen": [f"tcp/127.0.0.1:{free_port()}"]},
-            "services": [service]}
+            "services": list(services)}
     path = tmp_path / "launch.yaml"
     path.write_text(yaml.safe_dump(spec))
     out = tmp_path / "launch.log"
     proc = subprocess.Popen(auv_command("launch", str(path)), cwd=REPO, env=child_env(),
                             stdin=subprocess.DEVNULL, stdout=out.open("w"),
                             stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        yield proc, LaunchLog(out)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
-@pytest.fixture
-def launcher(tmp_path: Path):
-    port = free_port()
-    spec = {
-        "vehicle": "t1",
-        "router": {"listen": [f"tcp/127.0.0.1:{port}"]},
-        "services": [
-            {"name": "clockmaster", "service": f"{SERVICES}:ClockMaster",
-             "params": {"speed": 20}, "clock": "wall"},
-            {"name": "ticker", "service": f"{SERVICES}:Ticker", "params": {"period_s": 5}},
-            {"name": "echo", "service": f"{SERVICES}:Echo", "clock": "wall",
-             "restart": "always", "restart_delay_s": 0.2},
-        ],
-    }
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    out = tmp_path / "launch.log"
-    proc = subprocess.Popen(
-        auv_command("launch", str(path)), cwd=REPO, env=child_env(),
-        stdin=subprocess.DEVNULL, stdout=out.open("w"), stderr=subprocess.STDOUT,
-        start_new_session=True,
-    )
     log = LaunchLog(out)
     try:
         yield proc, log
@@ -117,7 +88,22 @@ def launcher(tmp_path: Path):
         for r in log.events("service_spawned"):
             if alive(r["pid"]):
                 os.kill(r["pid"], signal.SIGKILL)
-        print(out.read_text()[-6000:])
+
+
+@pytest.fixture
+def launcher(tmp_path: Path):
+    try:
+        with launched(
+            tmp_path,
+            {"name": "clockmaster", "service": f"{SERVICES}:ClockMaster",
+             "params": {"speed": 20}, "clock": "wall"},
+            {"name": "ticker", "service": f"{SERVICES}:Ticker", "params": {"period_s": 5}},
+            {"name": "echo", "service": f"{SERVICES}:Echo", "clock": "wall",
+             "restart": "always", "restart_delay_s": 0.2},
+        ) as (proc, log):
+            yield proc, log
+    finally:
+        print((tmp_path / "launch.log").read_text()[-6000:])
 
 
 def test_launch_restarts_a_killed_service_and_stops_everything(launcher):
@@ -190,6 +176,7 @@ def test_a_service_deaf_to_ctrl_c_says_where_it_is_stuck(tmp_path: Path):
     assert any("hang_in_a_call" in line for line in lines), log.path.read_text()[-3000:]
     slow = [r["signal"] for r in log.events("service_stop_slow")]
     assert slow[0] == "SIGINT"
+
 
 def test_a_service_whose_loop_stalls_says_where_while_it_is_stalled(tmp_path: Path):
     """A call that holds the event loop for 7 s: with no signal sent, the stacks come out
