@@ -37,20 +37,21 @@ from schemas.topics import (
     PATH_PROGRESS,
     PLAN,
 )
-from services.mission_handler.checkpoint import load_checkpoint, save_checkpoint
-from services.mission_handler.core import (
+from services.mission_handler.actions import (
     Action,
     AskDetector,
     AskPlanner,
-    MissionCore,
     Now,
     SaveCheckpoint,
     SendCommand,
     SendPath,
 )
+from services.mission_handler.checkpoint import load_checkpoint, save_checkpoint
+from services.mission_handler.core import MissionCore
 from services.mission_handler.params import HandlerParams
+from services.mission_handler.stage import Stage
 
-STATUS_PERIOD_S = 1.0  # mission time
+STATUS_PERIOD_MISSION_S = 1.0
 TICK_WALL_S = 0.1  # what waits on wall time is looked at this often
 
 
@@ -104,7 +105,7 @@ class MissionHandler(Service):
 
     async def _handle(self) -> None:
         core = self.core
-        if core.resuming:
+        if core.stage is Stage.RESUMING:
             self.log.info("resuming_from", checkpoint=self.params.checkpoint)
         while True:
             item = await self.inbox.get()
@@ -170,7 +171,7 @@ class MissionHandler(Service):
 
     async def _publish_status(self) -> None:
         pub = self.ctx.publisher(MISSION_STATUS)
-        async for t in self.ctx.clock.every(STATUS_PERIOD_S):
+        async for t in self.ctx.clock.every(STATUS_PERIOD_MISSION_S):
             pub.put(self.core.status(t, self.ctx.detail))
 
     def _load(self) -> MissionCheckpoint:

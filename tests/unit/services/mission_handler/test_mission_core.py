@@ -17,16 +17,17 @@ from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
 from schemas.mission import MissionCheckpoint, MissionSpec, Phase
 from schemas.nav import NavState
 from schemas.planning import PathProgress, PlanReply, Route
-from services.mission_handler.core import (
+from services.mission_handler.actions import (
     AskDetector,
     AskPlanner,
-    MissionCore,
     Now,
     SaveCheckpoint,
     SendCommand,
     SendPath,
 )
+from services.mission_handler.core import MissionCore
 from services.mission_handler.params import HandlerParams
+from services.mission_handler.stage import Stage
 from services.mission_handler.subareas import inspection
 
 SPEC = MissionSpec()  # the paper's: 1.5 m/s, survey at 10 m
@@ -102,8 +103,8 @@ def handed_over(**params) -> tuple[MissionCore, list]:
     return c, out
 
 
-def planning(targets=1, gaps=1) -> tuple[MissionCore, AskPlanner]:
-    c, _ = handed_over()
+def planning(targets=1, gaps=1, **params) -> tuple[MissionCore, AskPlanner]:
+    c, _ = handed_over(**params)
     c.on_bathymetry(flat(), now())
     (req,) = asks(c.on_detection(report(targets, gaps), now()))
     return c, req
@@ -154,7 +155,7 @@ def test_a_second_handover_event_changes_nothing():
 def test_control_lost_before_the_handover_is_not_its_business():
     c = core()
     c.on_event(event("setpoint_timeout", mode=Mode.LOITER), now())
-    assert not c.lost
+    assert not c.control.lost
 
 
 # -- keeping path ahead while the detector works -------------------------------------------
@@ -162,28 +163,28 @@ def test_control_lost_before_the_handover_is_not_its_business():
 
 def test_while_waiting_for_detection_a_long_hold_is_cut_to_what_a_query_needs():
     c, _ = handed_over(first_plan_s=3.0, plan_budget_s=1.0)
-    first = c.sent[-1]
+    first = c.ahead.sent[-1]
     c.on_progress(PathProgress(t_s=901, path_id=first.path_id, along_m=3.0, length_m=225.0,
                                cross_track_m=0.0, queued=0, done=[]), now())
     (cut,) = paths(c.on_tick(now(wall=0.6)))
     need_m = (1.0 + 1.5) * 50.0 * SPEC.vehicle.speed
     assert cut.mode == "replace" and cut.kind == "hold"
     assert cut.path.length_m == pytest.approx(need_m + 2.0, abs=2.5)
-    assert np.allclose(cut.path.points[0, :2], c.last_points[0, :2])
+    assert np.allclose(cut.path.points[0, :2], c.ahead.last_points[0, :2])
 
 
 def test_while_waiting_for_detection_a_short_queue_is_extended():
     c, _ = handed_over(first_plan_s=0.5)  # 37.5 m: less than a query needs
-    before = c.queued_ahead_s()
+    before = c.ahead.ahead_s()
     (more,) = paths(c.on_tick(now(wall=0.5)))
     assert more.mode == "append"
-    assert c.queued_ahead_s() == pytest.approx(c.planning_mission_s(50.0), rel=0.01)
-    assert c.queued_ahead_s() > before
+    assert c.ahead.ahead_s() == pytest.approx(c.plans.mission_s(50.0), rel=0.01)
+    assert c.ahead.ahead_s() > before
 
 
 def test_the_path_ahead_is_looked_at_every_half_wall_second_of_the_wait():
     c, _ = handed_over(first_plan_s=0.5)
-    first = c.sent[-1]
+    first = c.ahead.sent[-1]
     out = c.on_progress(PathProgress(t_s=901, path_id=first.path_id, along_m=1.0,
                                      length_m=37.5, cross_track_m=0.0, queued=0, done=[]),
                         now(wall=0.3))
@@ -197,15 +198,15 @@ def test_the_path_ahead_is_looked_at_every_half_wall_second_of_the_wait():
 def test_after_a_tick_the_queue_lasts_at_least_one_query(speed, along, first):
     c = core(first_plan_s=first)
     c.on_event(event("handover"), now(compute_speed=speed))
-    hold = c.sent[-1]
+    hold = c.ahead.sent[-1]
     c.on_progress(PathProgress(t_s=901, path_id=hold.path_id, along_m=along * hold.length_m,
                                length_m=hold.length_m, cross_track_m=0.0, queued=0, done=[]),
                   now(compute_speed=speed))
     c.on_tick(now(compute_speed=speed, wall=0.5))
-    need = c.planning_mission_s(speed)
-    assert c.queued_ahead_s() >= need - 2.0 / SPEC.vehicle.speed
+    need = c.plans.mission_s(speed)
+    assert c.ahead.ahead_s() >= need - 2.0 / SPEC.vehicle.speed
     # and never far more than that plus the slack, unless the hold was already short
-    assert c.queued_ahead_s() <= max(need + 20.0 + 2.0, 20.0 / SPEC.vehicle.speed + need)
+    assert c.ahead.ahead_s() <= max(need + 20.0 + 2.0, 20.0 / SPEC.vehicle.speed + need)
 
 
 # -- planning the subareas -----------------------------------------------------------------
@@ -213,8 +214,8 @@ def test_after_a_tick_the_queue_lasts_at_least_one_query(speed, along, first):
 
 def test_the_detection_starts_planning_from_the_end_of_the_hold():
     c, req = planning()
-    assert c.phase in (Phase.INSPECTING, Phase.FILLING)
-    tail = c.tail
+    assert c.stage is Stage.PLANNING and c.plans.label == c.state.subareas[0].label
+    tail = c.ahead.tail
     assert (req.start.north_m, req.start.east_m) == (tail.north_m, tail.east_m)
     assert req.budget_s == c.params.plan_budget_s
     first = c.state.subareas[0]
@@ -273,7 +274,7 @@ def test_an_answer_to_a_question_no_longer_asked_is_ignored():
     c, req = planning()
     stale = answer(req).model_copy(update={"request_id": "inspect:0/q0.1/999"})
     assert paths(c.on_plan_reply(stale, now())) == []
-    assert c.job is not None and c.job.asked == req.request_id
+    assert c.plans.job is not None and c.plans.job.asked == req.request_id
 
 
 def flown(c: MissionCore, sent, t=1500.0) -> list:
@@ -367,7 +368,7 @@ def test_a_missing_planner_is_asked_again_with_back_off_until_the_limit(back_aft
     skipped = False
     while t < 900.0 + back_after_s and not skipped:
         out = c.on_plan_failed(req.request_id, "no_queryable", "nothing serves", now(t=t))
-        assert c.awaiting_computation() or c.job is None  # the wait is the backseat's time
+        assert c.awaiting_computation() or c.plans.job is None  # the wait is the backseat's time
         nxt = []
         while not nxt and t < 1500.0:
             t += 0.25
@@ -408,8 +409,7 @@ def test_no_survey_detection_within_the_limit_ends_the_mission_saying_why():
 
 
 def test_a_missing_detector_is_asked_again_then_the_mission_ends_with_what_it_has():
-    c, req = planning()
-    c.params = c.params.model_copy(update={"service_wait_s": 20.0})
+    c, req = planning(service_wait_s=20.0)
     out = flown(c, fly_all(c, req))
     assert len(detect_asks(out)) == 1
     t, asks_seen = 1500.0, 1
@@ -512,8 +512,8 @@ def test_no_control_request_when_a_newer_status_says_backseat_again():
     c, req = planning()
     fly_all(c, req)
     c.on_event(event("setpoint_timeout", t=950.0, mode=Mode.LOITER), now(t=950.0))
-    c.lost = True
-    c.job = None
+    c.control.lose(950.0, "the frontseat took control")  # lost again, before any step
+    c.plans.drop()
     out = c.on_tick(Now(t_s=951.0, compute_speed=50.0, nav=nav(t=951.0), frontseat=FrontseatStatus(
         t_s=951.0, mode=Mode.BACKSEAT, mode_since_s=950.5, mission_timeout_s=7200.0)))
     assert commands(out) == [] and paths(out)[0].mode == "replace"
@@ -522,7 +522,7 @@ def test_no_control_request_when_a_newer_status_says_backseat_again():
 def test_control_lost_during_a_query_drops_its_answer_and_plans_again():
     c, req = planning()
     c.on_event(event("setpoint_timeout", mode=Mode.LOITER), now(mode=Mode.LOITER))
-    assert c.lost  # the query in flight is let finish
+    assert c.control.lost  # the query in flight is let finish
     out = c.on_plan_reply(answer(req), now(mode=Mode.LOITER, n=-20.0, e=3.0))
     sent = paths(out)
     assert [p.kind for p in sent] == ["hold"] and sent[0].mode == "replace"
@@ -555,7 +555,7 @@ def test_a_restarted_handler_takes_back_control_and_plans_what_is_left():
                                cross_track_m=0, queued=0, done=first.path_ids), now())
     saved = MissionCheckpoint.model_validate_json(c.state.model_dump_json())
     again = core(saved)
-    assert again.resuming
+    assert again.stage is Stage.RESUMING
     assert again.on_tick(Now(t_s=1001.0, compute_speed=50.0)) == []  # no navigation yet
     out = again.on_tick(now(mode=Mode.LOITER, n=70.0, e=80.0))
     assert paths(out)[0].mode == "replace"
@@ -610,14 +610,14 @@ def test_the_status_says_what_the_vehicle_is_flying_not_what_is_planned():
 
 def near_the_end(c: MissionCore) -> PathProgress:
     """The follower, almost at the end of everything queued."""
-    last = c.sent[-1]
+    last = c.ahead.sent[-1]
     return PathProgress(t_s=950.0, path_id=last.path_id, along_m=last.length_m - 2.0,
                         length_m=last.length_m, cross_track_m=0.0, queued=0)
 
 
 def test_a_late_query_gets_a_circle_that_ends_where_the_plan_starts():
     c, req = planning()
-    expected = c.planning_mission_s(1.0)
+    expected = c.plans.mission_s(1.0)
     c.on_progress(near_the_end(c), now(wall=0.0))
     # On time: nothing added, however often it is looked at.
     for k in range(8):
@@ -646,10 +646,10 @@ def test_a_late_query_gets_a_circle_that_ends_where_the_plan_starts():
 
 def test_holds_are_sized_from_the_planning_times_measured():
     c, req = planning()
-    before = c.planning_mission_s(1.0)
+    before = c.plans.mission_s(1.0)
     c.on_plan_reply(answer(req), now(wall=before * 3))  # three times slower than expected
-    assert c.planning_mission_s(1.0) == pytest.approx(before * 3)
-    assert c.planning_mission_s(50.0) == pytest.approx(before * 3 * 50.0)
+    assert c.plans.mission_s(1.0) == pytest.approx(before * 3)
+    assert c.plans.mission_s(50.0) == pytest.approx(before * 3 * 50.0)
 
 
 def test_the_handler_awaits_computation_from_the_handover_while_it_plans():
@@ -681,7 +681,7 @@ def test_a_follower_that_lost_its_paths_is_given_the_vehicle_back_from_where_it_
                                      cross_track_m=0, queued=0),
                         now(t=t, n=33.0, e=44.0, depth=9.0))
     if idle_after_s < 5.0:
-        assert paths(out) == [] and not c.lost  # too soon: its paths may be on their way
+        assert paths(out) == [] and not c.control.lost  # too soon: its paths may be on their way
         return
     hold = paths(out)[0]
     assert hold.mode == "replace" and np.allclose(hold.path.points[0], (33.0, 44.0, 9.0))
@@ -761,7 +761,7 @@ def test_a_restarted_follower_is_known_by_its_new_epoch_at_once():
 
     assert paths(said("1.5", 910.5, sent[0].path.path_id)) == []
     assert paths(said("1.5", 911.0, None)) == []  # the same one, idle a moment: nothing
-    assert not c.lost
+    assert not c.control.lost
     out = said("2.9", 911.2, None)  # a new process: at once, not after a wait
     hold = paths(out)[0]
     assert hold.mode == "replace" and np.allclose(hold.path.points[0], (33.0, 44.0, 9.0))
