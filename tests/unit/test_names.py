@@ -49,14 +49,26 @@ def test_a_constant_in_seconds_names_its_clock(module, name):
         f"{module}: {name} counts seconds of which clock? End it in _WALL_S or _MISSION_S")
 
 
+def meaning(node: ast.stmt) -> str | None:
+    """A class is a meaning of its own; an alias means what it is set to (a TypeVar is a
+    module's own placeholder, and means nothing beyond it)."""
+    if isinstance(node, ast.ClassDef):
+        return f"class {node.name} of its own"
+    value = node.value if isinstance(node, ast.Assign | ast.AnnAssign) else None
+    if value is None or (isinstance(value, ast.Call) and ast.unparse(value.func) == "TypeVar"):
+        return None
+    return ast.unparse(value)
+
+
 def test_a_class_or_type_name_has_one_meaning():
-    where: dict[str, list[str]] = defaultdict(list)
+    where: dict[str, dict[str, str]] = defaultdict(dict)  # name: {file: meaning}
     for p in FILES:
         for name, node in module_level_names(p):
-            is_type = isinstance(node, ast.ClassDef) or (
-                TYPE_NAME.match(name) and isinstance(node, ast.Assign | ast.AnnAssign))
-            if is_type:
-                where[name].append(str(p.relative_to(REPO)))
+            what = meaning(node) if TYPE_NAME.match(name) else None
+            if what is not None:
+                where[name][str(p.relative_to(REPO))] = what
     assert len(where) > 50  # really found the classes
-    twice = {name: files for name, files in where.items() if len(files) > 1}
+    twice = {name: files for name, files in where.items()
+             if len(files) > 1 and (len(set(files.values())) > 1 or any(
+                 m.startswith("class ") for m in files.values()))}
     assert not twice, twice
