@@ -40,8 +40,8 @@ from schemas.scenario import BoxTarget, Scenario  # noqa: E402
 from services.detector.detection import Detection  # noqa: E402
 from services.detector.planes import cell_ids  # noqa: E402
 from services.mission_handler.subareas import fill_lanes  # noqa: E402
-from sim_frontseat.multibeam import MultibeamSonar  # noqa: E402
 from sim_frontseat.passes import pings_along_lines  # noqa: E402
+from sim_frontseat.payload.multibeam import MultibeamSonar  # noqa: E402
 from sim_frontseat.random_worlds import random_world  # noqa: E402
 from sim_frontseat.simulation import Simulation  # noqa: E402
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import math
 import time
 from collections import deque
@@ -31,7 +30,6 @@ from dune_frontseat.survey_plan import HANDOVER_ID, waypoints
 from dune_frontseat.translate import FixClock, local_frame, nav_state, reference
 from runtime.clock import MasterClock
 from runtime.crew import wait_for_crew
-from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.frontseat import FrontseatCommand, Mode
@@ -47,18 +45,16 @@ from schemas.topics import (
     SETPOINT,
     SURVEY_PLAN,
 )
-from sim_frontseat.envelope import Envelope
-from sim_frontseat.pacing import TICK_PERIOD_WALL_S
-from sim_frontseat.params import VehicleRecordParams
 from sim_frontseat.payload.payload import Payload
-from sim_frontseat.record import FlightRecord
-from sim_frontseat.survey import survey_plan
-from sim_frontseat.vehicle import Command, VehicleState
+from sim_frontseat.protocol.envelope import Command, Envelope
+from sim_frontseat.protocol.params import VehicleRecordParams
+from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, write_timeline
+from sim_frontseat.protocol.survey import survey_plan
+from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 
 NAV_PERIOD_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
 DEPTH_RATE_WINDOW_S = 3.0
 STATUS_PERIOD_S = 1.0
-WRITE_EVERY_WALL_S = 2.0  # the record on disk is at most this old
 REFERENCE_PERIOD_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
 FLUSH_WALL_S = 0.3
 PLAN_REQUEST = 1
@@ -190,7 +186,7 @@ class DuneFrontseat(Service):
             t = self.clock.now()
             if self.modes.timer(t):
                 self.link.send(imc.stop_plan(PLAN_REQUEST))
-            if self.modes.mode is Mode.SURFACE:
+            if self.modes.protocol.mode is Mode.SURFACE:
                 surfaced_by = surfaced_by or t + p.surface_timeout_s
                 if t > surfaced_by:
                     self.log.warning("not_surfaced", waited_s=p.surface_timeout_s)
@@ -257,32 +253,29 @@ class DuneFrontseat(Service):
             if abs(nav.depth_rate_mps) > self.scenario.vehicle.max_vertical_speed:
                 self.log.warning("vertical_speed_over", t_s=round(t, 2),
                                  depth_rate_mps=round(nav.depth_rate_mps, 3),
-                                 depth_m=round(nav.depth_m, 2), mode=self.modes.mode.value)
+                                 depth_m=round(nav.depth_m, 2),
+                                 mode=self.modes.protocol.mode.value)
             self.nav = nav
-        if self.modes.mode is Mode.ENDED:
+        if self.modes.protocol.mode is Mode.ENDED:
             self.ended.set()
 
     async def _ticks(self) -> None:
         ticks = self.ctx.publisher(CLOCK)
-        next_write = time.monotonic() + WRITE_EVERY_WALL_S
+        next_write = time.monotonic() + RECORD_EVERY_WALL_S
         await self.dived.wait()  # until then, wait_for_crew sends the paused ticks
         while True:
             ticks.put(self.clock.tick(pace=1.0))
             if time.monotonic() >= next_write:
                 self._write_record()
-                next_write = time.monotonic() + WRITE_EVERY_WALL_S
+                next_write = time.monotonic() + RECORD_EVERY_WALL_S
             await asyncio.sleep(TICK_PERIOD_WALL_S)
 
     # -- the backseat's side ----------------------------------------------------------------------
 
     def _on_setpoint(self, sp: Setpoint) -> None:
-        counts = self.modes.setpoints
-        if not all(math.isfinite(v) for v in (sp.heading_rad, sp.depth_m, sp.surge_mps)):
-            counts["rejected"] += 1
-            return
-        if not self.modes.steers():
-            return
-        self.setpoint = sp
+        t = self.clock.now()
+        if self.modes.protocol.screen(t, sp) == "taken" and self.modes.steers(t):
+            self.setpoint = sp
 
     async def _references(self) -> None:
         """The newest setpoint to DUNE as a Reference, while it is fresh: one that stopped
@@ -290,18 +283,15 @@ class DuneFrontseat(Service):
         sent: Setpoint | None = None
         while True:
             await asyncio.sleep(REFERENCE_PERIOD_S)
-            sp, nav, frame = self.setpoint, self.nav, self.frame
-            if sp is None or nav is None or frame is None or not self.modes.steers():
+            sp, nav, frame, t = self.setpoint, self.nav, self.frame, self.clock.now()
+            if sp is None or nav is None or frame is None or not self.modes.steers(t):
                 continue
-            if self.clock.now() - sp.t_s > self.params.reference_timeout_s:
+            if t - sp.t_s > self.params.reference_timeout_s:
                 continue
-            here = VehicleState(nav.north_m, nav.east_m, nav.depth_m, nav.heading_rad)
             cmd = Command(sp.heading_rad, sp.depth_m, sp.surge_mps)
-            safe = self.envelope.clamp(cmd, here)
+            safe = self.envelope.clamp(cmd, nav.north_m, nav.east_m)
             if sp is not sent:
-                counts = self.modes.setpoints
-                counts["accepted"] += 1
-                counts["clamped"] += safe != cmd
+                self.modes.protocol.accepted(t, clamped=safe != cmd)
             clamped = sp.model_copy(update={"depth_m": safe.depth_m, "surge_mps": safe.surge_mps})
             self.link.send(imc.reference_message(
                 reference(nav, clamped, frame, self.params.lookahead_m)))
@@ -319,7 +309,7 @@ class DuneFrontseat(Service):
                 self.log.info("backseat_maneuver_restarted", reason=cmd.reason)
         elif cmd.kind == "mission_done":
             running = self.modes.maneuver_running
-            if not self.modes.mission_done(t, cmd.reason):
+            if not self.modes.protocol.mission_done(t, cmd.reason):
                 pass
             elif running and self.nav and self.frame:
                 here = self.nav
@@ -333,7 +323,7 @@ class DuneFrontseat(Service):
     # -- what it says -----------------------------------------------------------------------------
 
     def _flush_events(self) -> None:
-        events = self.modes.take_events()
+        events = self.modes.protocol.take_events()
         for ev in events:
             self.events.put(ev)
             self.log.info("frontseat_event", kind=ev.kind, mode=ev.mode.value, reason=ev.reason)
@@ -342,11 +332,12 @@ class DuneFrontseat(Service):
             self._write_record()
 
     def _publish_status(self) -> None:
-        status = self.modes.status(self.clock.now())
+        status = self.modes.protocol.status(self.clock.now())
         status.setpoints_rejected += self.setpoints_rejected.rejected_total
+        status.real_time_factor = 1.0
         self.status_out.put(status)
         m = self.modes
-        self.ctx.detail = (f"DUNE: {m.mode.value}; plan {m.plan.state if m.plan else '-'}"
+        self.ctx.detail = (f"DUNE: {m.protocol.mode.value}; plan {m.plan.state if m.plan else '-'}"
                            f" {m.plan.man_id if m.plan else ''}; follow-ref {m.follow or '-'}; "
                            f"IMC {self.link.received} in, {self.link.sent} out")
 
@@ -354,5 +345,4 @@ class DuneFrontseat(Service):
         p = self.params
         self.record.write(p.trajectory, p.flown)
         if p.timeline:
-            timeline = [e.model_dump(mode="json") for e in self.modes.timeline]
-            write_atomically(p.timeline, json.dumps(timeline, indent=1) + "\n")
+            write_timeline(p.timeline, self.modes.protocol.timeline)

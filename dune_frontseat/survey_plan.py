@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from schemas.geodesy import LocalFrame
 from schemas.scenario import Scenario
-from sim_frontseat.survey import survey_legs
+from sim_frontseat.protocol.survey import survey_legs
 
 HANDOVER_ID = "backseat"  # the plan's last maneuver: FollowReference
 

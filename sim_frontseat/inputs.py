@@ -30,13 +30,13 @@ class BackseatInputs:
 
     def apply(self, sim: Simulation) -> None:
         """Hand everything heard to the simulated frontseat, at its current time."""
-        fs = sim.frontseat
+        protocol = sim.frontseat.protocol
         commands, self.commands = self.commands, []
         for cmd in commands:
             if cmd.kind == "request_control":
-                fs.on_request_control(sim.t, cmd.reason)
+                protocol.request_control(sim.t, cmd.reason)
             else:
-                fs.on_mission_done(sim.t, cmd.reason)
+                protocol.mission_done(sim.t, cmd.reason)
         if self.setpoint is not None:
             sp, self.setpoint = self.setpoint, None
             if sim.setpoint(sp) == "clamped":

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from collections import deque
 
-TICK_PERIOD_WALL_S = 0.05  # 20 Hz wall, whatever the speed
+from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
+
 PACE_TICKS = 20  # the pace is measured over this many ticks (a second)
 PACE_MIN_SPAN_S = 0.1  # wall: below this the pace is not measured yet
 # Until it is, followers are told at most this: they run their time on at the pace between

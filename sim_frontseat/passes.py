@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sim_frontseat.multibeam import MultibeamSonar
+from sim_frontseat.payload.multibeam import MultibeamSonar
 
 Point3 = tuple[float, float, float]
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from schemas.scenario import Scenario
-from sim_frontseat.survey import lane_pieces
+from sim_frontseat.protocol.survey import lane_pieces
 
 SURVEY_DEPTH_M = 8.0
 TARGET_SPACING_M = 40.0  # between target centres: one inspection pass each

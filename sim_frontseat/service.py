@@ -12,7 +12,6 @@ the timeline (design 4.4) and the service ends.
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 import time
 from typing import Any
@@ -22,7 +21,6 @@ from pydantic import Field
 from runtime.clock import SPEED_MAX, MasterClock
 from runtime.compute import ComputeWatch
 from runtime.crew import wait_for_crew
-from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.compute import ComputeState
@@ -42,11 +40,12 @@ from schemas.topics import (
 )
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
-from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
-from sim_frontseat.params import VehicleRecordParams
-from sim_frontseat.record import FlightRecord
+from sim_frontseat.pacing import UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.protocol.params import VehicleRecordParams
+from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, write_timeline
+from sim_frontseat.protocol.survey import survey_plan
+from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 from sim_frontseat.simulation import Simulation
-from sim_frontseat.survey import survey_plan
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
 STATUS_PERIOD_S = 1.0  # mission time
@@ -57,7 +56,6 @@ FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the sess
 # wall time. So the frontseat counts the handover itself as computing for this long (wall s),
 # by when the backseat's own states have long arrived and take over.
 HANDOVER_COMPUTE_S = 0.5
-RECORD_EVERY_WALL_S = 2.0  # the flight record on disk is at most this old if the process dies
 
 
 class FrontseatParams(VehicleRecordParams):
@@ -122,8 +120,8 @@ class SimFrontseat(Service):
         finally:
             self._write_record()
             if self.params.timeline:
-                timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
-                write_atomically(self.params.timeline, json.dumps(timeline, indent=1) + "\n")
+                timeline = self.sim.frontseat.protocol.timeline
+                write_timeline(self.params.timeline, timeline)
                 self.log.info("timeline_written", path=self.params.timeline,
                               entries=len(timeline))
         await asyncio.sleep(FLUSH_WALL_S)
@@ -138,7 +136,7 @@ class SimFrontseat(Service):
             self.answered.set()
 
     def _status(self):
-        status = self.sim.frontseat.status(self.sim.t)
+        status = self.sim.frontseat.protocol.status(self.sim.t)
         # Setpoints the bus already refused (garbage, NaN, wrong schema) count as rejected.
         status.setpoints_rejected += self.setpoints.counters.rejected_total
         lock = self.lockstep

@@ -16,7 +16,7 @@ from schemas.nav import NavState, Setpoint
 from schemas.scenario import Scenario
 from sim_frontseat.frontseat import Frontseat
 from sim_frontseat.payload.payload import Payload
-from sim_frontseat.survey import survey_legs
+from sim_frontseat.protocol.survey import survey_legs
 from sim_frontseat.vehicle import Vehicle, VehicleState
 
 STEP_S = 0.1  # 10 Hz mission time: the navigation rate
@@ -55,7 +55,7 @@ class Simulation:
 
     @property
     def mode(self) -> Mode:
-        return self.frontseat.mode
+        return self.frontseat.protocol.mode
 
     def setpoint(self, sp: Setpoint) -> str:
         return self.frontseat.on_setpoint(sp, self.t, self.vehicle.state)
@@ -77,7 +77,7 @@ class Simulation:
         cmd = self.frontseat.control(t, self.vehicle.state)
         self.vehicle.step(cmd, self.dt_s)
         self.steps += 1
-        out = Step(nav=self.nav(), events=self.frontseat.take_events())
+        out = Step(nav=self.nav(), events=self.frontseat.protocol.take_events())
         running = self.mode not in (Mode.SURFACE, Mode.ENDED)
         if self.payload.due(self.t, self.vehicle.state.depth_m, running):
             out.ping_due = True

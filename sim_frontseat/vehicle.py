@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, replace
 
 from schemas.scenario import VehicleSpec
+from sim_frontseat.protocol.envelope import Command
 
 TWO_PI = 2.0 * math.pi
 
@@ -37,15 +38,6 @@ class VehicleState:
     surge_mps: float = 0.0
     yaw_rate_rps: float = 0.0
     depth_rate_mps: float = 0.0
-
-
-@dataclass(frozen=True)
-class Command:
-    """What the frontseat's controllers are asked to hold."""
-
-    heading_rad: float
-    depth_m: float
-    surge_mps: float
 
 
 class Vehicle:

@@ -14,8 +14,8 @@ import numpy as np
 
 from schemas.multibeam import MultibeamPing
 from schemas.scenario import Scenario
-from sim_frontseat.multibeam import MultibeamSonar
-from sim_frontseat.world import World
+from sim_frontseat.payload.multibeam import MultibeamSonar
+from sim_frontseat.payload.world import World
 
 SONAR_MIN_DEPTH_M = 1.0  # the transducers must be under water
 

@@ -16,8 +16,8 @@ from schemas.mission import MissionSetup
 from schemas.nav import NavState
 from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_STATUS, MULTIBEAM, NAV
-from sim_frontseat.params import ScenarioParams
 from sim_frontseat.payload.payload import Payload
+from sim_frontseat.protocol.params import ScenarioParams
 
 SONAR_SILENT = (Mode.SURFACE, Mode.ENDED)
 NAV_BACKLOG = 1024  # fixes: almost a minute of DUNE's 20 Hz

@@ -9,10 +9,10 @@ import math
 import numpy as np
 
 from schemas.scenario import Scenario
-from sim_frontseat.multibeam import MultibeamSonar
 from sim_frontseat.passes import pings_along_lines
-from sim_frontseat.survey import lane_pieces
-from sim_frontseat.world import World
+from sim_frontseat.payload.multibeam import MultibeamSonar
+from sim_frontseat.payload.world import World
+from sim_frontseat.protocol.survey import lane_pieces
 
 
 def lane_pings(scenario: Scenario, lanes: list[int] | None = None) -> list[np.ndarray]:

@@ -16,7 +16,7 @@ from schemas.multibeam import MultibeamPing
 from schemas.nav import NavState
 from schemas.scenario import Scenario
 from schemas.topics import FRONTSEAT_STATUS, MULTIBEAM, NAV
-from sim_frontseat.world import World
+from sim_frontseat.payload.world import World
 from tests.conftest import start_service, wait_present
 
 pytestmark = pytest.mark.timeout(90)

@@ -14,7 +14,7 @@ from dune_frontseat.translate import Fix, FixClock, local_frame, nav_state, refe
 from schemas.geodesy import LocalFrame
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
-from sim_frontseat.survey import survey_legs
+from sim_frontseat.protocol.survey import survey_legs
 
 metres = st.floats(-2000.0, 2000.0)
 

@@ -12,16 +12,20 @@ from sim_frontseat.inputs import BackseatInputs
 
 
 @dataclass
-class FakeFrontseat:
+class FakeProtocol:
     calls: list[tuple] = field(default_factory=list)
 
-    def on_request_control(self, t: float, reason: str = "") -> bool:
+    def request_control(self, t: float, reason: str = "") -> None:
         self.calls.append(("request_control", t, reason))
-        return True
 
-    def on_mission_done(self, t: float, reason: str = "") -> bool:
+    def mission_done(self, t: float, reason: str = "") -> bool:
         self.calls.append(("mission_done", t, reason))
         return True
+
+
+@dataclass
+class FakeFrontseat:
+    protocol: FakeProtocol = field(default_factory=FakeProtocol)
 
 
 @dataclass
@@ -31,7 +35,7 @@ class FakeSim:
     frontseat: FakeFrontseat = field(default_factory=FakeFrontseat)
 
     def setpoint(self, sp: Setpoint) -> str:
-        self.frontseat.calls.append(("setpoint", self.t, sp.heading_rad))
+        self.frontseat.protocol.calls.append(("setpoint", self.t, sp.heading_rad))
         return self.outcome
 
 
@@ -50,7 +54,7 @@ def test_every_command_in_order_then_only_the_newest_setpoint():
     inputs.on_setpoint(sp(0.2))
     inputs.on_command(command("mission_done", "all done"))
     inputs.apply(sim)
-    assert sim.frontseat.calls == [("request_control", 12.5, "lost it"),
+    assert sim.frontseat.protocol.calls == [("request_control", 12.5, "lost it"),
                                    ("mission_done", 12.5, "all done"),
                                    ("setpoint", 12.5, 0.2)]
 
@@ -60,9 +64,9 @@ def test_each_input_is_applied_once():
     inputs.on_setpoint(sp(0.3))
     inputs.on_command(command("request_control"))
     inputs.apply(sim)
-    sim.frontseat.calls.clear()
+    sim.frontseat.protocol.calls.clear()
     inputs.apply(sim)  # a silent backseat: nothing to re-apply, so its timeout can run
-    assert sim.frontseat.calls == []
+    assert sim.frontseat.protocol.calls == []
 
 
 def test_a_clamped_setpoint_is_logged_at_debug():

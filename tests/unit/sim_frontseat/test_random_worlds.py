@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
+from sim_frontseat.protocol.survey import lane_pieces
 from sim_frontseat.random_worlds import random_world
-from sim_frontseat.survey import lane_pieces
 
 
 @settings(max_examples=60, deadline=None)

@@ -14,11 +14,13 @@ from schemas.frontseat import Mode
 from schemas.geometry import contains, sample_inside
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario, VehicleSpec
-from sim_frontseat.multibeam import MultibeamSonar
+from sim_frontseat.payload.multibeam import MultibeamSonar
+from sim_frontseat.payload.world import World
+from sim_frontseat.protocol.envelope import Command
+from sim_frontseat.protocol.modes import Request
+from sim_frontseat.protocol.survey import lane_pieces, survey_legs, survey_plan
 from sim_frontseat.simulation import Simulation
-from sim_frontseat.survey import lane_pieces, survey_legs, survey_plan
-from sim_frontseat.vehicle import Command, Vehicle, VehicleState
-from sim_frontseat.world import World
+from sim_frontseat.vehicle import Vehicle, VehicleState
 
 
 def scenario(**overrides) -> Scenario:
@@ -279,21 +281,21 @@ def test_frontseat_deadline_timeout_request_and_mission_timer_without_a_bus():
     assert sim.mode is Mode.LOITER
     assert sim.t == pytest.approx(t_handover + 2.0 + 2.0, abs=0.25)
     assert sim.setpoint(sp) == "ignored"
-    assert sim.frontseat.on_request_control(sim.t)
+    assert sim.frontseat.protocol.request_control(sim.t) is Request.ARMED
     assert sim.mode is Mode.LOITER  # a request arms the grant...
-    assert sim.frontseat.status(sim.t).control_requested
+    assert sim.frontseat.protocol.status(sim.t).control_requested
     sim.step()
     assert sim.mode is Mode.LOITER
     assert sim.setpoint(sp) == "clamped"  # ...the first valid setpoint after it takes control
     assert sim.mode is Mode.BACKSEAT
-    assert not sim.frontseat.status(sim.t).control_requested
-    assert not sim.frontseat.on_request_control(sim.t)  # already in control
+    assert not sim.frontseat.protocol.status(sim.t).control_requested
+    assert sim.frontseat.protocol.request_control(sim.t) is Request.REFUSED  # in control
     while sim.mode is not Mode.ENDED:
         sim.step()
-    modes = [e.mode for e in sim.frontseat.timeline]
+    modes = [e.mode for e in sim.frontseat.protocol.timeline]
     assert modes == [Mode.DIVE, Mode.SURVEY, Mode.HANDOVER, Mode.BACKSEAT, Mode.LOITER,
                      Mode.BACKSEAT, Mode.LOITER, Mode.SURFACE, Mode.ENDED]
-    assert sim.frontseat.timeline[-2].t == pytest.approx(400.0, abs=0.15)
+    assert sim.frontseat.protocol.timeline[-2].t == pytest.approx(400.0, abs=0.15)
     legs = survey_legs(sc)
     assert [leg.kind for leg in legs] == ["dive", "lane"]
 

@@ -23,7 +23,7 @@ from schemas.frontseat import Mode
 from schemas.report import MissionReport
 from schemas.scenario import BoxTarget, Scenario
 from schemas.topics import FRONTSEAT_EVENT, MISSION_STATUS
-from sim_frontseat.world import World
+from sim_frontseat.payload.world import World
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))

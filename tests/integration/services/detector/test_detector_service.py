@@ -30,7 +30,7 @@ from schemas.topics import (
     HEALTH,
     MULTIBEAM,
 )
-from sim_frontseat.world import World
+from sim_frontseat.payload.world import World
 from tests.conftest import start_service
 from tests.helpers.backseat import start_frontseat
 

@@ -12,7 +12,8 @@ from hypothesis import strategies as st
 from schemas.scenario import VehicleSpec
 from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
-from sim_frontseat.vehicle import Command, Vehicle, VehicleState
+from sim_frontseat.protocol.envelope import Command
+from sim_frontseat.vehicle import Vehicle, VehicleState
 
 SPEC = VehicleSpec()  # the paper's vehicle: 1.5 m/s, 15 m turns, 0.3 m/s vertical
 

@@ -1,17 +1,19 @@
 """The frontseat's envelope: what it lets a commanded depth and speed be, whoever commands
 them. Never deeper than max_depth, never closer to the seabed than min_altitude, looking
-ahead by what the vehicle can climb; never faster than the vehicle's speed.
+ahead by what the vehicle can climb; never faster than the vehicle's speed. It knows the
+seabed only as something that says how deep it is below a point: our simulated world, which
+both frontseats fly over.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from schemas.scenario import VehicleSpec
-from sim_frontseat.vehicle import Command, VehicleState
-from sim_frontseat.world import World
 
 # The envelope leaves room for the vehicle's own depth loop: it lags its command and needs
 # some depth error to climb at full rate, so the terrain look-ahead assumes it climbs at only
@@ -27,29 +29,45 @@ _RING_E = (_RING_M[:, None] * np.sin(_DIRECTIONS)[None, :]).ravel()
 _RING_D = np.repeat(_RING_M, len(_DIRECTIONS))
 
 
+class Seabed(Protocol):
+    def depth_below(self, north_m: np.ndarray, east_m: np.ndarray) -> np.ndarray:
+        """The depth of whatever is directly below each point (seabed or a target's top)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the frontseat's controllers are asked to hold."""
+
+    heading_rad: float
+    depth_m: float
+    surge_mps: float
+
+
 class Envelope:
-    def __init__(self, spec: VehicleSpec, world: World) -> None:
+    def __init__(self, spec: VehicleSpec, seabed: Seabed) -> None:
         self.spec = spec
-        self.world = world
+        self.seabed = seabed
         self._safe: tuple[tuple[float, float], float] | None = None  # where, and its depth
 
-    def safe_depth(self, s: VehicleState) -> float:
+    def safe_depth(self, north_m: float, east_m: float) -> float:
         """The deepest depth that keeps min_altitude here and wherever the vehicle can get to
         before it could climb away, and max_depth. Looked up again every SAFE_DEPTH_EVERY_M of
         travel: in between the vehicle cannot lose more than a few centimetres of the margin."""
-        here = (s.north_m, s.east_m)
+        here = (north_m, east_m)
         if self._safe is not None and math.dist(here, self._safe[0]) < SAFE_DEPTH_EVERY_M:
             return self._safe[1]
         spec = self.spec
-        below = self.world.depth_below(s.north_m + _RING_N, s.east_m + _RING_E)
+        below = self.seabed.depth_below(north_m + _RING_N, east_m + _RING_E)
         climb = _RING_D / spec.speed * spec.max_vertical_speed * CLIMB_FRACTION
         floor = below - spec.min_altitude - ALTITUDE_MARGIN_M + climb
         depth = float(min(spec.max_depth, np.min(floor)))
         self._safe = (here, depth)
         return depth
 
-    def clamp(self, cmd: Command, s: VehicleState) -> Command:
-        depth = min(max(cmd.depth_m, 0.0), max(self.safe_depth(s), 0.0))
+    def clamp(self, cmd: Command, north_m: float, east_m: float) -> Command:
+        """The command, within the envelope of a vehicle at (north_m, east_m)."""
+        depth = min(max(cmd.depth_m, 0.0), max(self.safe_depth(north_m, east_m), 0.0))
         surge = min(max(cmd.surge_mps, 0.0), self.spec.speed)
         if depth == cmd.depth_m and surge == cmd.surge_mps:
             return cmd

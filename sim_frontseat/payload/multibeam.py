@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from schemas.scenario import MultibeamSpec
-from sim_frontseat.world import World
+from sim_frontseat.payload.world import World
 
 
 class MultibeamSonar:

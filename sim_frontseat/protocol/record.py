@@ -1,8 +1,8 @@
-"""The vehicle's own record of its flight: the trajectory at 1 Hz mission time and the
-extremes flown (vertical speed, altitude, depth) over every navigation step. It is the
-frontseat's, not what was heard on the bus, so the mission report's track and limits come
-from here; written at every event and every few seconds while flying, so a frontseat that
-dies leaves it too."""
+"""The vehicle's own record of its flight: the trajectory at 1 Hz mission time, the extremes
+flown (vertical speed, altitude, depth) over every navigation step, and the timeline of its
+modes. It is the frontseat's, not what was heard on the bus, so the mission report's track
+and limits come from here; written at every event and every few seconds while flying, so a
+frontseat that dies leaves it too."""
 
 from __future__ import annotations
 
@@ -13,6 +13,9 @@ from pathlib import Path
 from runtime.files import write_atomically
 from schemas.nav import NavState
 from schemas.report import FlownLimits
+from schemas.timeline import TimelineEntry
+
+RECORD_EVERY_WALL_S = 2.0  # the record on disk is at most this old if the process dies
 
 
 class FlightRecord:
@@ -46,3 +49,9 @@ class FlightRecord:
             write_atomically(trajectory, json.dumps(self.rows) + "\n")
         if flown:
             write_atomically(flown, self.limits().model_dump_json() + "\n")
+
+
+def write_timeline(path: str | Path, timeline: list[TimelineEntry]) -> None:
+    """The timeline file (design 4.4): one entry per change of mode, the first DIVE at 0."""
+    rows = [e.model_dump(mode="json") for e in timeline]
+    write_atomically(path, json.dumps(rows, indent=1) + "\n")
