@@ -12,7 +12,7 @@ import imcpy
 
 from dune_frontseat.imc import addressed
 
-CONNECT_RETRY_S = 0.3
+CONNECT_RETRY_WALL_S = 0.3
 READ_BYTES = 65536
 
 
@@ -42,7 +42,7 @@ class ImcLink:
                 if time.monotonic() > deadline:
                     raise LinkError(f"DUNE's backseat server at {host}:{port} did not answer "
                                     f"within {timeout_s:g} s ({exc})") from None
-                await asyncio.sleep(CONNECT_RETRY_S)
+                await asyncio.sleep(CONNECT_RETRY_WALL_S)
 
     def send(self, msg: imcpy.Message) -> None:
         self._writer.write(imcpy.Packet.serialize(addressed(msg, self.vehicle_id)))

@@ -52,10 +52,12 @@ from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, wri
 from sim_frontseat.protocol.survey import survey_plan
 from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 
-NAV_PERIOD_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
-DEPTH_RATE_WINDOW_S = 3.0
-STATUS_PERIOD_S = 1.0
-REFERENCE_PERIOD_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
+NAV_PERIOD_MISSION_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
+DEPTH_RATE_WINDOW_MISSION_S = 3.0
+# DUNE runs in real time only: its mission clock keeps wall time, and the bridge's own loops
+# sleep wall seconds.
+STATUS_PERIOD_WALL_S = 1.0
+REFERENCE_PERIOD_WALL_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
 FLUSH_WALL_S = 0.3
 PLAN_REQUEST = 1
 
@@ -74,7 +76,7 @@ class DuneParams(VehicleRecordParams):
         1.0, gt=0, description="a setpoint older than this (mission s) is not sent on: a "
         "silent backseat must look silent to DUNE")
     surface_timeout_s: float = Field(
-        180.0, gt=0, description="after mission done, the most to wait for the surface (s)")
+        180.0, gt=0, description="after mission done, the most to wait for the surface (mission s)")
 
 
 class DuneFrontseat(Service):
@@ -182,7 +184,7 @@ class DuneFrontseat(Service):
         self._publish_status()
         surfaced_by: float | None = None
         while not self.ended.is_set():
-            await asyncio.sleep(STATUS_PERIOD_S)
+            await asyncio.sleep(STATUS_PERIOD_WALL_S)
             t = self.clock.now()
             if self.modes.timer(t):
                 self.link.send(imc.stop_plan(PLAN_REQUEST))
@@ -236,7 +238,7 @@ class DuneFrontseat(Service):
         # its depth itself jumps by a decimetre from one fix to the next, so that a one
         # second difference read 0.36 m/s in a climb of 0.15.
         self._depths.append((t, fix.depth_m))
-        while t - self._depths[0][0] > DEPTH_RATE_WINDOW_S:
+        while t - self._depths[0][0] > DEPTH_RATE_WINDOW_MISSION_S:
             self._depths.popleft()
         ts = np.array([x[0] for x in self._depths])
         ds = np.array([x[1] for x in self._depths])
@@ -245,7 +247,7 @@ class DuneFrontseat(Service):
             and ts[-1] - ts[0] > 0.5 else 0.0
         nav = nav.model_copy(update={"depth_rate_mps": rate})
         self.modes.on_depth(t, nav.depth_m)
-        if self.nav is None or t >= self.nav.t_s + NAV_PERIOD_S - 1e-6:
+        if self.nav is None or t >= self.nav.t_s + NAV_PERIOD_MISSION_S - 1e-6:
             self.nav_out.put(nav)
             # A row in each second of mission time, the first fix of it.
             row = self.nav is None or math.floor(t) > math.floor(self.nav.t_s)
@@ -282,7 +284,7 @@ class DuneFrontseat(Service):
         coming must look to DUNE like the silence it is."""
         sent: Setpoint | None = None
         while True:
-            await asyncio.sleep(REFERENCE_PERIOD_S)
+            await asyncio.sleep(REFERENCE_PERIOD_WALL_S)
             sp, nav, frame, t = self.setpoint, self.nav, self.frame, self.clock.now()
             if sp is None or nav is None or frame is None or not self.modes.steers(t):
                 continue

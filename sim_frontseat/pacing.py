@@ -12,7 +12,7 @@ from collections import deque
 from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 
 PACE_TICKS = 20  # the pace is measured over this many ticks (a second)
-PACE_MIN_SPAN_S = 0.1  # wall: below this the pace is not measured yet
+PACE_MIN_SPAN_WALL_S = 0.1  # below this the pace is not measured yet
 # Until it is, followers are told at most this: they run their time on at the pace between
 # ticks, and a time that ran ahead holds still until the owner catches up (at `--speed max`
 # the limit itself would send them minutes ahead).
@@ -35,7 +35,7 @@ class TickPacer:
         if wall_s - self._last_wall_s < TICK_PERIOD_WALL_S:
             return False, None
         w0, t0 = self._marks[0]
-        pace = ((t_s - t0) / (wall_s - w0) if wall_s - w0 > PACE_MIN_SPAN_S
+        pace = ((t_s - t0) / (wall_s - w0) if wall_s - w0 > PACE_MIN_SPAN_WALL_S
                 else min(speed, UNMEASURED_PACE_MAX))
         self._marks.append((wall_s, t_s))
         self._last_wall_s = wall_s

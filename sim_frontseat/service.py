@@ -48,14 +48,14 @@ from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 from sim_frontseat.simulation import Simulation
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
-STATUS_PERIOD_S = 1.0  # mission time
-LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
+STATUS_PERIOD_MISSION_S = 1.0
+LAG_WARN_MISSION_S = 1.0  # this far behind its pace, it says so and re-times itself
 FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
 # At the survey's end the backseat always computes (the detection, then the first plan), but
 # its word that it does is a message away: at speed K that hop alone would cost K times its
 # wall time. So the frontseat counts the handover itself as computing for this long (wall s),
 # by when the backseat's own states have long arrived and take over.
-HANDOVER_COMPUTE_S = 0.5
+HANDOVER_COMPUTE_WALL_S = 0.5
 
 
 class FrontseatParams(VehicleRecordParams):
@@ -203,7 +203,7 @@ class SimFrontseat(Service):
             await clock.sleep_until(sim.t + sim.dt_s)
             await self._keep_step()
             behind = clock.now() - (sim.t + sim.dt_s)
-            if behind > LAG_WARN_S:
+            if behind > LAG_WARN_MISSION_S:
                 # The speed is a limit, not a promise: a host that cannot keep it is said (as
                 # info: nothing is lost, mission time just runs slower), except at `max`.
                 if clock.speed < SPEED_MAX:
@@ -224,13 +224,13 @@ class SimFrontseat(Service):
                 if ev.kind == "survey_done" and p_compute:
                     self.computing.on_state(ComputeState(
                         service="frontseat", jobs=1, what="handover",
-                        lease_s=HANDOVER_COMPUTE_S), time.monotonic())
+                        lease_s=HANDOVER_COMPUTE_WALL_S), time.monotonic())
                 events.put(ev)
                 self.log.info("frontseat_event", kind=ev.kind, mode=ev.mode.value,
                               reason=ev.reason)
             if step.events or sim.t >= next_status:
                 status.put(self._status())
-                next_status = sim.t + STATUS_PERIOD_S
+                next_status = sim.t + STATUS_PERIOD_MISSION_S
             tick, pace = pacer.due(time.monotonic(), sim.t, clock.speed)
             if tick:
                 ticks.put(clock.tick(sim.t, pace=pace))

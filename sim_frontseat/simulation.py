@@ -19,7 +19,7 @@ from sim_frontseat.payload.payload import Payload
 from sim_frontseat.protocol.survey import survey_legs
 from sim_frontseat.vehicle import Vehicle, VehicleState
 
-STEP_S = 0.1  # 10 Hz mission time: the navigation rate
+STEP_MISSION_S = 0.1  # 10 Hz: the navigation rate
 
 
 @dataclass
@@ -31,7 +31,7 @@ class Step:
 
 
 class Simulation:
-    def __init__(self, scenario: Scenario, dt_s: float = STEP_S,
+    def __init__(self, scenario: Scenario, dt_s: float = STEP_MISSION_S,
                  current_mps: tuple[float, float] = (0.0, 0.0)) -> None:
         self.scenario = scenario
         self.dt_s = dt_s

@@ -17,9 +17,9 @@ from sim_frontseat.protocol.envelope import Command
 TWO_PI = 2.0 * math.pi
 
 # Response of the vehicle's own low-level loops; typical of a 2-3 m survey AUV.
-SURGE_TIME_CONSTANT_S = 3.0
-YAW_RATE_TIME_CONSTANT_S = 0.7
-DEPTH_RATE_TIME_CONSTANT_S = 1.5
+SURGE_TIME_CONSTANT_MISSION_S = 3.0
+YAW_RATE_TIME_CONSTANT_MISSION_S = 0.7
+DEPTH_RATE_TIME_CONSTANT_MISSION_S = 1.5
 HEADING_GAIN = 0.6  # commanded yaw rate per radian of heading error, 1/s
 DEPTH_GAIN = 0.15  # commanded depth rate per metre of depth error, 1/s
 
@@ -57,16 +57,17 @@ class Vehicle:
         spec = self.spec
         # Surge: first-order towards the command, never backwards, never above the spec speed.
         target_u = min(max(cmd.surge_mps, 0.0), spec.speed)
-        u = target_u + (s.surge_mps - target_u) * math.exp(-dt_s / SURGE_TIME_CONSTANT_S)
+        u = target_u + (s.surge_mps - target_u) * math.exp(-dt_s / SURGE_TIME_CONSTANT_MISSION_S)
         # Heading: a rate-limited proportional loop; the limit is what keeps the turn radius.
         r_max = self.max_yaw_rate(u)
         r_cmd = max(-r_max, min(r_max, HEADING_GAIN * wrap_angle(cmd.heading_rad - s.heading_rad)))
-        r = r_cmd + (s.yaw_rate_rps - r_cmd) * math.exp(-dt_s / YAW_RATE_TIME_CONSTANT_S)
+        r = r_cmd + (s.yaw_rate_rps - r_cmd) * math.exp(-dt_s / YAW_RATE_TIME_CONSTANT_MISSION_S)
         r = max(-r_max, min(r_max, r))
         # Depth: a rate-limited proportional loop, the surface as a hard floor.
         w_max = spec.max_vertical_speed
         w_cmd = max(-w_max, min(w_max, DEPTH_GAIN * (cmd.depth_m - s.depth_m)))
-        w = w_cmd + (s.depth_rate_mps - w_cmd) * math.exp(-dt_s / DEPTH_RATE_TIME_CONSTANT_S)
+        lag = math.exp(-dt_s / DEPTH_RATE_TIME_CONSTANT_MISSION_S)
+        w = w_cmd + (s.depth_rate_mps - w_cmd) * lag
         w = max(-w_max, min(w_max, w))
         # Position: exact for an arc at constant u and r over the step.
         heading = s.heading_rad
