@@ -254,6 +254,76 @@ def _place(seabed: Seabed, tgt: BoxTarget | CylinderTarget) -> tuple[TruthTarget
     return truth, _Placed(tgt, ground, grad, -height, bury)
 
 
+def _lane_rays(plan: Survey, k: int, lane_e: float, north: np.ndarray,
+               theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lane k's pings, beam by beam: the norths flown (in flight order), each ray's origin and
+    its direction (a fan across track, down)."""
+    heading = 0.0 if k % 2 == 0 else np.pi
+    pn = north if k % 2 == 0 else north[::-1]
+    starboard = np.array([-np.sin(heading), np.cos(heading)])
+    o = np.column_stack(
+        [np.repeat(pn, plan.beams), np.full(len(pn) * plan.beams, lane_e),
+         np.full(len(pn) * plan.beams, plan.depth_m)]
+    )
+    s = np.tile(np.sin(theta), len(pn))
+    d = np.column_stack([s * starboard[0], s * starboard[1], np.tile(np.cos(theta), len(pn))])
+    return pn, o, d
+
+
+def _footprint(plan: Survey, pn: np.ndarray, o: np.ndarray, d: np.ndarray,
+               t_bed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The swath's footprint on the bare seabed, for the coverage truth: (north, lowest east,
+    highest east) of each ping, by north."""
+    in_range = (t_bed <= plan.max_range_m).reshape(len(pn), plan.beams)
+    e_bed = (o[:, 1] + t_bed * d[:, 1]).reshape(len(pn), plan.beams)
+    lo = np.where(in_range, e_bed, np.inf).min(1)
+    hi = np.where(in_range, e_bed, -np.inf).max(1)
+    srt = np.argsort(pn)
+    return pn[srt], lo[srt], hi[srt]
+
+
+def _soundings(plan: Survey, placed: list[tuple[TruthTarget, _Placed]], o: np.ndarray,
+               d: np.ndarray, t_bed: np.ndarray, spikes: float,
+               rng: np.random.Generator) -> np.ndarray:
+    """Each ray's first echo, the seabed's or a target's, in range and blurred by noise; a
+    `spikes` share of them false echoes part of the way down."""
+    t = t_bed
+    for truth, target in placed:
+        # Only rays whose plan-view track, from the sonar to the bare seabed, crosses the
+        # target's footprint circle can meet it before the seabed.
+        near = _track_near(o[:, :2], o[:, :2] + t_bed[:, None] * d[:, :2],
+                           truth.center, truth.radius_m)
+        if near.any():
+            t[near] = np.minimum(t[near], target.hit(o[near], d[near]))
+    keep = t <= plan.max_range_m
+    o, d, t = o[keep], d[keep], t[keep]
+    t = t + rng.normal(0.0, plan.noise_m, len(t))
+    if spikes > 0:
+        bad = rng.random(len(t)) < spikes
+        t[bad] *= rng.uniform(0.05, 0.7, int(bad.sum()))
+    return o + t[:, None] * d
+
+
+def _strays(plan: Survey, seabed: Seabed, placed: list[tuple[TruthTarget, _Placed]],
+            strays: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Small groups (2 or 3) of false echoes 0.6 to 3 m above the seabed, 3 m clear of the
+    targets."""
+    n = rng.uniform(plan.n0, plan.n1, 4 * strays)
+    e = rng.uniform(plan.e0, plan.e1, 4 * strays)
+    clear = np.ones(len(n), dtype=bool)
+    for t, _ in placed:
+        clear &= np.hypot(n - t.center[0], e - t.center[1]) > t.radius_m + 3.0
+    n, e = n[clear][:strays], e[clear][:strays]
+    groups = []
+    for gn, ge in zip(n, e, strict=True):
+        size = int(rng.integers(2, 4))
+        pn_ = gn + rng.normal(0, 0.3, size)
+        pe_ = ge + rng.normal(0, 0.3, size)
+        pz = seabed.depth_at(pn_, pe_) - rng.uniform(0.6, 3.0, size)
+        groups.append(np.column_stack([pn_, pe_, pz]))
+    return groups
+
+
 def survey(
     plan: Survey,
     seabed: Seabed,
@@ -281,57 +351,13 @@ def survey(
     for k, lane_e in enumerate(plan.lanes_e):
         if k in plan.skip_lanes:
             continue
-        heading = 0.0 if k % 2 == 0 else np.pi
-        pn = north if k % 2 == 0 else north[::-1]
-        starboard = np.array([-np.sin(heading), np.cos(heading)])
-        o = np.column_stack(
-            [np.repeat(pn, plan.beams), np.full(len(pn) * plan.beams, lane_e),
-             np.full(len(pn) * plan.beams, plan.depth_m)]
-        )
-        s = np.tile(np.sin(theta), len(pn))
-        d = np.column_stack([s * starboard[0], s * starboard[1], np.tile(np.cos(theta), len(pn))])
+        pn, o, d = _lane_rays(plan, k, lane_e, north, theta)
         t_bed = _seabed_hit(seabed, o, d)
-        # The swath's footprint on the bare seabed, for the coverage truth.
-        in_range = (t_bed <= plan.max_range_m).reshape(len(pn), plan.beams)
-        e_bed = (o[:, 1] + t_bed * d[:, 1]).reshape(len(pn), plan.beams)
-        lo = np.where(in_range, e_bed, np.inf).min(1)
-        hi = np.where(in_range, e_bed, -np.inf).max(1)
-        srt = np.argsort(pn)
-        lanes.append((pn[srt], lo[srt], hi[srt]))
-
-        t = t_bed
-        for truth, target in placed:
-            # Only rays whose plan-view track, from the sonar to the bare seabed, crosses the
-            # target's footprint circle can meet it before the seabed.
-            near = _track_near(o[:, :2], o[:, :2] + t_bed[:, None] * d[:, :2],
-                               truth.center, truth.radius_m)
-            if near.any():
-                t[near] = np.minimum(t[near], target.hit(o[near], d[near]))
-        keep = t <= plan.max_range_m
-        o, d, t = o[keep], d[keep], t[keep]
-        t = t + rng.normal(0.0, plan.noise_m, len(t))
-        if spikes > 0:
-            bad = rng.random(len(t)) < spikes
-            t[bad] *= rng.uniform(0.05, 0.7, int(bad.sum()))
-        out.append(o + t[:, None] * d)
+        lanes.append(_footprint(plan, pn, o, d, t_bed))
+        out.append(_soundings(plan, placed, o, d, t_bed, spikes, rng))
     pts = np.concatenate(out) if out else np.zeros((0, 3))
-
     if strays > 0:
-        n = rng.uniform(plan.n0, plan.n1, 4 * strays)
-        e = rng.uniform(plan.e0, plan.e1, 4 * strays)
-        clear = np.ones(len(n), dtype=bool)
-        for t, _ in placed:
-            clear &= np.hypot(n - t.center[0], e - t.center[1]) > t.radius_m + 3.0
-        n, e = n[clear][:strays], e[clear][:strays]
-        groups = []
-        for gn, ge in zip(n, e, strict=True):
-            size = int(rng.integers(2, 4))
-            pn_ = gn + rng.normal(0, 0.3, size)
-            pe_ = ge + rng.normal(0, 0.3, size)
-            pz = seabed.depth_at(pn_, pe_) - rng.uniform(0.6, 3.0, size)
-            groups.append(np.column_stack([pn_, pe_, pz]))
-        pts = np.vstack([pts, *groups])
-
+        pts = np.vstack([pts, *_strays(plan, seabed, placed, strays, rng)])
     for h in holes:
         pts = pts[~h.contains(pts[:, 0], pts[:, 1])]
     return Cloud(
