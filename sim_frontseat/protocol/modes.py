@@ -84,6 +84,7 @@ class FrontseatProtocol:
         the handover deadline runs. The handover event says where the vehicle is, exactly:
         the backseat's first path starts there at any speed, not wherever its latest
         navigation happens to say."""
+        assert self.mode in (Mode.DIVE, Mode.SURVEY), self.mode
         self.survey_end_s = t
         self.handover_deadline_s = t + self.scenario.frontseat.handover_deadline
         self._event("survey_done", t, evidence)
