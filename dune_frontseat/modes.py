@@ -22,7 +22,6 @@ FOLLOWING = frozenset({"GOTO", "LOITER", "HOVER", "ELEVATOR"})  # DUNE steers to
 # A request for control whose maneuver DUNE has not begun by then was refused (a plan that
 # DUNE would not start): the backseat may ask again.
 REQUEST_START_MISSION_S = 10.0
-BY = "DUNE's navigation"  # what says the depth
 
 
 @dataclass(frozen=True)
@@ -49,7 +48,7 @@ class DuneModes:
     # -- what DUNE says ---------------------------------------------------------------------
 
     def on_depth(self, t: float, depth_m: float) -> None:
-        self.protocol.on_depth(t, depth_m, by=BY)
+        self.protocol.on_depth(t, depth_m, by="DUNE's navigation")
 
     def on_plan(self, t: float, p: PlanState, north_m: float, east_m: float,
                 heading_rad: float) -> None:
