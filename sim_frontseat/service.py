@@ -12,7 +12,6 @@ the timeline (design 4.4) and the service ends.
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 import time
 from typing import Any
@@ -22,7 +21,6 @@ from pydantic import Field
 from runtime.clock import SPEED_MAX, MasterClock
 from runtime.compute import ComputeWatch
 from runtime.crew import wait_for_crew
-from runtime.files import write_atomically
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.compute import ComputeState
@@ -42,22 +40,22 @@ from schemas.topics import (
 )
 from sim_frontseat.inputs import BackseatInputs
 from sim_frontseat.lockstep import Lockstep
-from sim_frontseat.pacing import TICK_PERIOD_WALL_S, UNMEASURED_PACE_MAX, TickPacer
-from sim_frontseat.params import VehicleRecordParams
-from sim_frontseat.record import FlightRecord
+from sim_frontseat.pacing import UNMEASURED_PACE_MAX, TickPacer
+from sim_frontseat.protocol.params import VehicleRecordParams
+from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, write_timeline
+from sim_frontseat.protocol.survey import survey_plan
+from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
 from sim_frontseat.simulation import Simulation
-from sim_frontseat.survey import survey_plan
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
-STATUS_PERIOD_S = 1.0  # mission time
-LAG_WARN_S = 1.0  # mission seconds behind its pace before it says so and re-times itself
+STATUS_PERIOD_MISSION_S = 1.0
+LAG_WARN_MISSION_S = 1.0  # this far behind its pace, it says so and re-times itself
 FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
 # At the survey's end the backseat always computes (the detection, then the first plan), but
 # its word that it does is a message away: at speed K that hop alone would cost K times its
 # wall time. So the frontseat counts the handover itself as computing for this long (wall s),
 # by when the backseat's own states have long arrived and take over.
-HANDOVER_COMPUTE_S = 0.5
-RECORD_EVERY_WALL_S = 2.0  # the flight record on disk is at most this old if the process dies
+HANDOVER_COMPUTE_WALL_S = 0.5
 
 
 class FrontseatParams(VehicleRecordParams):
@@ -122,8 +120,8 @@ class SimFrontseat(Service):
         finally:
             self._write_record()
             if self.params.timeline:
-                timeline = [e.model_dump(mode="json") for e in self.sim.frontseat.timeline]
-                write_atomically(self.params.timeline, json.dumps(timeline, indent=1) + "\n")
+                timeline = self.sim.frontseat.protocol.timeline
+                write_timeline(self.params.timeline, timeline)
                 self.log.info("timeline_written", path=self.params.timeline,
                               entries=len(timeline))
         await asyncio.sleep(FLUSH_WALL_S)
@@ -138,7 +136,7 @@ class SimFrontseat(Service):
             self.answered.set()
 
     def _status(self):
-        status = self.sim.frontseat.status(self.sim.t)
+        status = self.sim.frontseat.protocol.status(self.sim.t)
         # Setpoints the bus already refused (garbage, NaN, wrong schema) count as rejected.
         status.setpoints_rejected += self.setpoints.counters.rejected_total
         lock = self.lockstep
@@ -205,7 +203,7 @@ class SimFrontseat(Service):
             await clock.sleep_until(sim.t + sim.dt_s)
             await self._keep_step()
             behind = clock.now() - (sim.t + sim.dt_s)
-            if behind > LAG_WARN_S:
+            if behind > LAG_WARN_MISSION_S:
                 # The speed is a limit, not a promise: a host that cannot keep it is said (as
                 # info: nothing is lost, mission time just runs slower), except at `max`.
                 if clock.speed < SPEED_MAX:
@@ -226,13 +224,13 @@ class SimFrontseat(Service):
                 if ev.kind == "survey_done" and p_compute:
                     self.computing.on_state(ComputeState(
                         service="frontseat", jobs=1, what="handover",
-                        lease_s=HANDOVER_COMPUTE_S), time.monotonic())
+                        lease_s=HANDOVER_COMPUTE_WALL_S), time.monotonic())
                 events.put(ev)
                 self.log.info("frontseat_event", kind=ev.kind, mode=ev.mode.value,
                               reason=ev.reason)
             if step.events or sim.t >= next_status:
                 status.put(self._status())
-                next_status = sim.t + STATUS_PERIOD_S
+                next_status = sim.t + STATUS_PERIOD_MISSION_S
             tick, pace = pacer.due(time.monotonic(), sim.t, clock.speed)
             if tick:
                 ticks.put(clock.tick(sim.t, pace=pace))
