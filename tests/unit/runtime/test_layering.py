@@ -112,7 +112,7 @@ def test_the_framework_is_what_the_design_says():
 @pytest.mark.parametrize("module", FRAMEWORK)
 def test_no_framework_module_reaches_an_auv_message(module):
     bad = reachable(module) & (auv_schema_modules() | {m for m in ALL if m.startswith(
-        ("services", "sim_frontseat", "runtime.tools", "runtime.mission"))})
+        ("services", "sim_frontseat", "dune_frontseat", "runtime.tools", "runtime.mission"))})
     assert not bad, f"{module} imports {sorted(bad)}"
 
 
@@ -121,19 +121,94 @@ def test_schemas_import_nothing_else_of_ours(module):
     assert all(m.startswith("schemas") for m in imports_of(module)), module
 
 
+# The layers, each with the layers it may import (besides its own modules). A service is a
+# layer of its own: services never import each other. The frontseat's protocol (what any
+# frontseat is) and the simulated payload (the world and sensors DUNE flies over, having none
+# of its own) are the parts of the simulator that the DUNE bridge may use; the simulator's
+# vehicle physics is not.
+LAYERS: dict[str, frozenset[str]] = {
+    "schemas": frozenset(),
+    "runtime": frozenset({"schemas"}),
+    "runtime.tools": frozenset({"schemas", "runtime"}),
+    "runtime.mission": frozenset({"schemas", "runtime", "runtime.tools"}),
+    "runtime.cli": frozenset({"schemas", "runtime", "runtime.tools", "runtime.mission"}),
+    "services": frozenset({"schemas", "runtime", "runtime.tools"}),
+    "sim_frontseat.protocol": frozenset({"schemas", "runtime"}),
+    "sim_frontseat.payload": frozenset({"schemas", "runtime", "sim_frontseat.protocol"}),
+    "sim_frontseat": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
+                                "sim_frontseat.payload"}),
+    "dune_frontseat": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
+                                 "sim_frontseat.payload"}),
+}
+# Package modules (`__init__`) that importing a module of a layer runs: no layer of their own.
+PACKAGES = {"runtime", "services", "sim_frontseat"}
+
+
+def layer(module: str) -> str:
+    """The layer a module is in; for a service, `services.NAME` (its own)."""
+    if module in COMMAND_LINE:
+        return "runtime.cli"
+    for name in sorted(LAYERS, key=len, reverse=True):
+        if module == name or module.startswith(name + "."):
+            return name if name != "services" else ".".join(module.split(".")[:2])
+    raise AssertionError(f"{module} is in no layer")
+
+
+def allowed(importer: str, imported: str) -> bool:
+    """Whether `importer` may import `imported`: its own layer, or one its layer may."""
+    if imported in PACKAGES:
+        return True
+    mine, theirs = layer(importer), layer(imported)
+    if mine == theirs:
+        return True
+    may = LAYERS["services" if mine.startswith("services.") else mine]
+    if theirs.startswith("services.") or theirs not in may:
+        return False
+    # The payload's service is a shell of its own, for frontseats of someone else's.
+    return not (mine == "dune_frontseat" and imported == "sim_frontseat.payload.service")
+
+
+@pytest.mark.parametrize(("importer", "imported"), [
+    ("runtime.cli", "dune_frontseat.dune"), ("runtime.cli", "sim_frontseat.service"),
+    ("runtime.cli", "services.planner"), ("runtime.bus", "runtime.mission.run"),
+    ("runtime.bus", "runtime.tools.record"), ("runtime.mission.run", "runtime.cli"),
+    ("runtime.mission.run", "dune_frontseat.cli"), ("runtime.tools.scene", "runtime.mission.run"),
+    ("schemas.nav", "runtime.bus"), ("services.planner.service", "services.detector.detect"),
+    ("services.detector.detect", "sim_frontseat.world"),
+    ("sim_frontseat.frontseat", "services.planner"),
+    ("sim_frontseat.protocol.modes", "sim_frontseat.vehicle"),
+    ("sim_frontseat.protocol.envelope", "sim_frontseat.payload.world"),
+    ("sim_frontseat.payload.world", "sim_frontseat.vehicle"),
+    ("dune_frontseat.service", "sim_frontseat.vehicle"),
+    ("dune_frontseat.service", "sim_frontseat.simulation"),
+    ("dune_frontseat.service", "sim_frontseat.payload.service"),
+    ("runtime.service", "dune_frontseat.dune"),
+])
+def test_an_import_up_the_layers_or_across_services_is_refused(importer, imported):
+    assert not allowed(importer, imported)
+
+
+def test_imports_down_the_layers_are_allowed():
+    assert allowed("runtime.cli", "runtime.mission.run")
+    assert allowed("dune_frontseat.service", "sim_frontseat.protocol.envelope")
+    assert allowed("dune_frontseat.service", "sim_frontseat.payload.payload")
+    assert allowed("sim_frontseat.service", "sim_frontseat.vehicle")
+    assert allowed("services.planner.service", "runtime.service")
+
+
+@pytest.mark.parametrize("module", sorted(ALL))
+def test_every_import_runs_down_the_layers(module):
+    # directly, and through everything it imports in turn
+    bad = sorted(d for d in imports_of(module) if not allowed(module, d))
+    assert not bad, f"{module} ({layer(module)}) imports {bad}"
+    bad = sorted(d for d in reachable(module) if layer(d) != layer(module)
+                 and d not in PACKAGES and not allowed(module, d))
+    assert not bad, f"{module} ({layer(module)}) reaches {bad}"
+
+
 @pytest.mark.parametrize("module", sorted(m for m in ALL if m.startswith(
     ("services", "sim_frontseat", "dune_frontseat"))))
-def test_services_never_import_each_other_and_only_their_shells_touch_the_bus(module):
-    if module.startswith("services"):
-        tops: tuple[str, ...] = (".".join(module.split(".")[:2]),)
-    elif module.startswith("dune_frontseat"):
-        tops = ("dune_frontseat", "sim_frontseat")  # DUNE flies over our simulated world
-    else:
-        tops = ("sim_frontseat",)
-    deps = imports_of(module)
-    for dep in deps:
-        if dep.startswith(("services.", "sim_frontseat", "dune_frontseat")):
-            assert dep.startswith(tops), f"{module} imports {dep}"
+def test_only_the_shells_touch_the_bus(module):
     is_shell = module.endswith(".service") or module.endswith("__init__")
     bus_parts = {"runtime.bus", "runtime.service", "runtime.runner", "runtime.tasks"}
     if not is_shell:
