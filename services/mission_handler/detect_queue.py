@@ -55,7 +55,7 @@ class DetectQueue:
         if reason.startswith("no_queryable"):
             self.absent, waited, retry_in = still_absent(self.absent, t_s, self.service_wait_s)
             if retry_in is not None:
-                self.wanted.append((during, label))
+                self.wanted.insert(0, (during, label))  # older than any flown since
                 self.log.warning("detector_absent", label=label, waited_s=round(waited, 1),
                                  retry_in_s=retry_in)
                 return None

@@ -92,12 +92,14 @@ class PlanQueue:
             a, b = sub.lines[job.line]
             goal = Pose(north_m=a[0], east_m=a[1], depth_m=a[2],
                         heading_rad=line_heading((a, b)))
+            tail = self.ahead.tail
+            assert tail is not None
+            if math.dist((tail.north_m, tail.east_m, tail.depth_m), a) < 1.0:
+                self._send_line(job, None, now)  # on from where the path ahead ends
+                continue
             self.ahead.keep_ahead(self.mission_s(now.compute_speed), now)
             start = self.ahead.tail
             assert start is not None
-            if math.dist((start.north_m, start.east_m, start.depth_m), a) < 1.0:
-                self._send_line(job, None, now)
-                continue
             p = self.params
             request = PlanRequest(
                 request_id=self.ids.next(sub.label, f"q{job.line}.{job.attempt}"), start=start,
