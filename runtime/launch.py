@@ -87,6 +87,13 @@ def access_of(cls: type[Service], name: str, vehicle: str) -> security.Access:
         tokens=(PRESENCE.format(vehicle=vehicle, service=name),))
 
 
+def service_classes(launch: LaunchFile) -> dict[str, type[Service]]:
+    """Each service's class, by instance name: plugins.ServiceNotFound (MissingExtra when it
+    needs an extra that is not installed) for the first that cannot be loaded, so that a
+    command refuses before it opens a router or builds anything."""
+    return {spec.name: plugins.load(spec.service) for spec in launch.services}
+
+
 def service_command(spec: ServiceSpec, launch: LaunchFile, connect: list[str]) -> list[str]:
     cmd = [sys.executable, "-m", "runtime", "service", spec.service, "--name", spec.name,
            "--vehicle", launch.vehicle, "--clock", spec.clock or launch.clock,

@@ -35,6 +35,7 @@ from runtime.launch import (
 )
 from runtime.mission.configure import PRESENCE, configure_services, mission_setup, with_recorder
 from runtime.mission.listener import MissionListener
+from runtime.mission.paths import DEFAULT_LAUNCH, find
 from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile
@@ -44,17 +45,8 @@ from schemas.security import TlsFiles
 from schemas.system import PRESENCE as PRESENCE_KEY
 from schemas.timeline import Timeline
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_SCENARIO = Path("scenarios") / "paper-wreck.yaml"
-DEFAULT_LAUNCH = Path("launch") / "default.yaml"
-DEFAULT_LAUNCH_DUNE = Path("launch") / "dune.yaml"
-PROGRESS_PERIOD_S = 1.0  # wall
-PLAIN_PROGRESS_EVERY_S = 10.0  # wall, when the terminal cannot redraw a line
-
-
-def find(path: Path) -> Path:
-    """A relative path from here, else from the project's own tree."""
-    return path if path.is_absolute() or path.exists() else ROOT / path
+PROGRESS_PERIOD_WALL_S = 1.0
+PLAIN_PROGRESS_EVERY_WALL_S = 10.0  # when the terminal cannot redraw a line
 
 
 class Progress:
@@ -79,7 +71,7 @@ class Progress:
         if self.tty:
             self.out.write("\r" + line + "\x1b[K")
             self.out.flush()
-        elif key != self._last_key or now - self._last_plain >= PLAIN_PROGRESS_EVERY_S:
+        elif key != self._last_key or now - self._last_plain >= PLAIN_PROGRESS_EVERY_WALL_S:
             self.out.write(line + "\n")
             self.out.flush()
             self._last_plain = now
@@ -256,7 +248,7 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 async def show() -> None:
                     while True:
                         progress.show(rec)
-                        await asyncio.sleep(PROGRESS_PERIOD_S)
+                        await asyncio.sleep(PROGRESS_PERIOD_WALL_S)
 
                 showing = tg.create_task(show())
                 await supervising

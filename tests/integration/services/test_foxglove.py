@@ -17,7 +17,7 @@ import websockets
 import yaml
 from mcap.reader import make_reader
 
-from runtime import cli, plugins
+from runtime import cli, commands, plugins
 from runtime.bus import Bus, BusConfig
 from runtime.tools import scene as sc
 from schemas.detection import DetectionReport
@@ -155,7 +155,7 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
         # The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
         # anything on the vehicle's keys: neither a setpoint nor a log record reaches a
         # subscriber that hears the crew's own log record, sent beside them.
-        bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=cli.client_security(
+        bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=commands.client_security(
             "monitor", endpoint)), "auv1")
         heard: list[Setpoint] = []
         logs: list[LogRecord] = []
@@ -283,7 +283,7 @@ def test_the_bridge_joins_as_the_monitor(monkeypatch: pytest.MonkeyPatch):
         roles.append(role)
         raise FileError("stop before joining")
 
-    monkeypatch.setattr(cli, "_client", joining)
+    monkeypatch.setattr(cli, "client_bus", joining)
     assert cli.main(["foxglove", "--port", str(free_port())]) == 2
     assert roles == ["monitor"]
     assert plugins.load("foxglove").observer  # no health, no presence, no log on the bus
