@@ -32,14 +32,15 @@ T = TypeVar("T")
 Req = TypeVar("Req", bound=Message)
 Rep = TypeVar("Rep", bound=Message)
 
-Mode = Literal["client", "peer", "router"]
+# How a Zenoh session joins (not the frontseat's mode, schemas.frontseat.Mode).
+SessionMode = Literal["client", "peer", "router"]
 
 
 @dataclass(frozen=True)
 class BusConfig:
     """How to join Zenoh: the mode and explicit endpoints (no multicast scouting)."""
 
-    mode: Mode = "client"
+    mode: SessionMode = "client"
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ()
     connect_timeout_s: float = 10.0
