@@ -16,13 +16,13 @@ from collections.abc import AsyncIterator, Callable
 
 from schemas.clock import ClockTick
 
-# A follower stops its time this long (wall) after the last tick: without its owner,
+# A follower stops its time this long after the last tick: without its owner,
 # mission time stands still rather than running on by itself.
-MAX_EXTRAPOLATION_S = 2.0
-# Longest wall sleep between looks at the estimate.
-SLEEP_SLICE_S = 0.25
-# A tick this far (mission s) ahead of the estimate means the master's time jumped.
-RESET_THRESHOLD_S = 1.0
+MAX_EXTRAPOLATION_WALL_S = 2.0
+# Longest sleep between looks at the estimate.
+SLEEP_SLICE_WALL_S = 0.25
+# A tick this far ahead of the estimate means the master's time jumped.
+RESET_THRESHOLD_MISSION_S = 1.0
 # `--speed max`: a limit no host reaches, so that only the owner's lockstep holds time back.
 SPEED_MAX = 10_000.0
 
@@ -178,7 +178,7 @@ class FollowerClock(Clock):
     Each tick says the master's time when it was sent and how fast that time runs (the
     master reports the pace it really keeps, which is below its nominal speed when it falls
     behind). Between ticks time runs on at that pace from the newest tick, for at most
-    MAX_EXTRAPOLATION_S. A tick that arrives late would pull the estimate back: time then
+    MAX_EXTRAPOLATION_WALL_S. A tick that arrives late would pull the estimate back: time then
     holds still until it is caught up, so it never goes backwards, except when the master
     itself restarted.
     """
@@ -213,14 +213,14 @@ class FollowerClock(Clock):
 
     @property
     def stale(self) -> bool:
-        """No tick for MAX_EXTRAPOLATION_S wall seconds: mission time has stopped."""
-        return self._mono() - self._anchor_mono > MAX_EXTRAPOLATION_S
+        """No tick for MAX_EXTRAPOLATION_WALL_S: mission time has stopped."""
+        return self._mono() - self._anchor_mono > MAX_EXTRAPOLATION_WALL_S
 
     def observe(self, tick: ClockTick) -> None:
         m = self._mono()
         was_stale = self.ready and self.stale
         restarted = self.ready and (tick.seq < self._last_seq
-                                    or tick.t_s - self.now() > RESET_THRESHOLD_S)
+                                    or tick.t_s - self.now() > RESET_THRESHOLD_MISSION_S)
         if restarted and not self._paused:
             self.resets += 1
         if restarted or tick.paused or self._paused:
@@ -239,7 +239,7 @@ class FollowerClock(Clock):
             return 0.0
         if self._paused:
             return self._anchor_t
-        m = min(self._mono(), self._anchor_mono + MAX_EXTRAPOLATION_S)
+        m = min(self._mono(), self._anchor_mono + MAX_EXTRAPOLATION_WALL_S)
         t = max(self._anchor_t + (m - self._anchor_mono) * self._speed, self._last_now)
         self._last_now = t
         return t
@@ -255,10 +255,10 @@ class FollowerClock(Clock):
                 await self._changed.wait()  # time stands still until the master is back
                 continue
             if self._paused:
-                await asyncio.sleep(SLEEP_SLICE_S)  # until the mission starts
+                await asyncio.sleep(SLEEP_SLICE_WALL_S)  # until the mission starts
                 continue
             # In slices, so that a restarted or re-timed master is noticed soon.
-            await asyncio.sleep(min(remaining / self._speed, SLEEP_SLICE_S))
+            await asyncio.sleep(min(remaining / self._speed, SLEEP_SLICE_WALL_S))
 
     async def follow(self, ticks: AsyncIterator[ClockTick]) -> None:
         """Feed the clock from a stream of ticks, until the stream ends or is cancelled."""

@@ -35,9 +35,9 @@ from schemas.security import TlsFiles
 from schemas.system import CLOCK, PRESENCE, SYSTEM_TOPICS
 from schemas.topic import QueryTopic, Topic
 
-TERM_GRACE_S = 3.0  # after SIGTERM, before SIGKILL
-STACKS_WAIT_S = 1.0  # for a stuck service to write its stacks before SIGTERM
-DRAIN_S = 1.0  # after a service exits, its last output is read this long at most
+TERM_GRACE_WALL_S = 3.0  # after SIGTERM, before SIGKILL
+STACKS_WAIT_WALL_S = 1.0  # for a stuck service to write its stacks before SIGTERM
+DRAIN_WALL_S = 1.0  # after a service exits, its last output is read this long at most
 # What stops a launcher cleanly (a closed terminal too); only SIGKILL leaves anything, for the
 # next launcher on the endpoint to clean up.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -372,7 +372,7 @@ class Supervisor:
                 assert code is not None
                 # Whatever it started dies with it (a worker pool, and its hold on the pipes).
                 kill_group(proc.pid)
-                _, late = await asyncio.wait(reading, timeout=DRAIN_S)
+                _, late = await asyncio.wait(reading, timeout=DRAIN_WALL_S)
                 for t in late:
                     t.cancel()
         except BaseException:
@@ -417,7 +417,7 @@ class Supervisor:
         proc = child.proc
         if proc is None or proc.returncode is not None:
             return None if proc is None else proc.returncode
-        steps = ((signal.SIGINT, child.spec.stop_timeout_s), (signal.SIGTERM, TERM_GRACE_S),
+        steps = ((signal.SIGINT, child.spec.stop_timeout_s), (signal.SIGTERM, TERM_GRACE_WALL_S),
                  (signal.SIGKILL, None))
         for sig, wait_s in steps:
             try:
@@ -432,7 +432,7 @@ class Supervisor:
                 # (the service alone: its workers would die of the signal).
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(proc.pid, DUMP_STACKS)
-                await asyncio.sleep(STACKS_WAIT_S)
+                await asyncio.sleep(STACKS_WAIT_WALL_S)
         code = await wait_exit(proc)
         # Anything it started and left in its group goes too.
         kill_group(proc.pid)

@@ -27,13 +27,13 @@ from schemas.health import Health, ServiceState
 from schemas.log import LogRecord
 from schemas.system import CLOCK, HEALTH, LOG
 
-HEALTH_PERIOD_S = 1.0  # wall: health is for operators, not mission logic
-LOG_FLUSH_S = 0.2
-READY_WARN_S = 10.0  # wall: a service not ready by then is probably missing ctx.ready()
-# Wall: an event loop kept from its turns this long is stuck in a call (nothing a service
+HEALTH_PERIOD_WALL_S = 1.0  # health is for operators, not mission logic
+LOG_FLUSH_WALL_S = 0.2
+READY_WARN_WALL_S = 10.0  # a service not ready by then is probably missing ctx.ready()
+# An event loop kept from its turns this long is stuck in a call (nothing a service
 # does on its loop takes a second), and its stacks are dumped while it still is.
-STALL_S = 5.0
-STALL_CHECK_S = 1.0
+STALL_WALL_S = 5.0
+STALL_CHECK_WALL_S = 1.0
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -72,7 +72,7 @@ async def _publish_health(bus: Bus, health: _Health, clock: Clock, ctx_ref: list
     pub = bus.publisher(HEALTH, service=health.name)
     while True:
         pub.put(health.record(bus, clock, ctx_ref[0] if ctx_ref else None))
-        await asyncio.sleep(HEALTH_PERIOD_S)
+        await asyncio.sleep(HEALTH_PERIOD_WALL_S)
 
 
 async def _forward_logs(bus: Bus, tap: logging_setup.LogTap, name: str, vehicle: str) -> None:
@@ -80,7 +80,7 @@ async def _forward_logs(bus: Bus, tap: logging_setup.LogTap, name: str, vehicle:
     try:
         while True:
             _flush_logs(pub, tap, name, vehicle)
-            await asyncio.sleep(LOG_FLUSH_S)
+            await asyncio.sleep(LOG_FLUSH_WALL_S)
     finally:
         _flush_logs(pub, tap, name, vehicle)
 
@@ -106,18 +106,19 @@ def _flush_logs(pub: Any, tap: logging_setup.LogTap, name: str, vehicle: str) ->
 
 async def _warn_unless_ready(ctx: Context, log: Any) -> None:
     """A service that never says it is ready is never seen as up: say so, once."""
-    await asyncio.sleep(READY_WARN_S)
+    await asyncio.sleep(READY_WARN_WALL_S)
     if not ctx.is_ready:
-        log.warning("not_ready", waited_s=READY_WARN_S,
+        log.warning("not_ready", waited_s=READY_WARN_WALL_S,
                     hint="the service has not called ctx.ready(): nobody sees it as up")
 
 
 async def _watch_stalls(log: Any, dump: bool) -> None:
-    """Re-armed every STALL_CHECK_S by the loop itself, faulthandler's own thread dumps every
-    thread's stack to stderr (the run's log) once the loop has been away for STALL_S: where a
-    blocked loop is stuck, mid-mission, with no signal needed. When it comes back, it says
-    for how long. A process stopped and continued (SIGSTOP, Ctrl-Z) was away too, but not
-    stuck: its stacks may still come out as it resumes; its log then says it was stopped."""
+    """Re-armed every STALL_CHECK_WALL_S by the loop itself, faulthandler's own thread dumps
+    every thread's stack to stderr (the run's log) once the loop has been away for
+    STALL_WALL_S: where a blocked loop is stuck, mid-mission, with no signal needed. When it
+    comes back, it says for how long. A process stopped and continued (SIGSTOP, Ctrl-Z) was
+    away too, but not stuck: its stacks may still come out as it resumes; its log then says
+    it was stopped."""
     loop = asyncio.get_running_loop()
     resumed_at = 0.0  # monotonic s of the last SIGCONT
 
@@ -130,10 +131,10 @@ async def _watch_stalls(log: Any, dump: bool) -> None:
         while True:
             armed = time.monotonic()
             if dump:
-                faulthandler.dump_traceback_later(STALL_S, file=sys.stderr)
-            await asyncio.sleep(STALL_CHECK_S)
+                faulthandler.dump_traceback_later(STALL_WALL_S, file=sys.stderr)
+            await asyncio.sleep(STALL_CHECK_WALL_S)
             away_s = time.monotonic() - armed
-            if away_s < STALL_S:
+            if away_s < STALL_WALL_S:
                 continue
             await asyncio.sleep(0.1)  # for a SIGCONT's handler, behind the timer in the loop
             if resumed_at >= armed:

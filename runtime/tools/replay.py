@@ -17,7 +17,7 @@ from runtime.bus import Bus
 from runtime.tools.recording import read, topic_of
 from schemas.files import FileError
 
-BRIDGE_STOP_S = 10.0  # wall s the bridge gets to stop on SIGINT before it is killed
+BRIDGE_STOP_WALL_S = 10.0  # the bridge gets to stop on SIGINT before it is killed
 
 
 async def replay(bus: Bus, path: str | Path, *, speed: float = 1.0) -> int:
@@ -88,7 +88,7 @@ async def replay_with_bridge(bus: Bus, path: str | Path, *, speed: float, bridge
         if proc.returncode is None:
             proc.send_signal(signal.SIGINT)
             try:
-                await asyncio.wait_for(proc.wait(), BRIDGE_STOP_S)
+                await asyncio.wait_for(proc.wait(), BRIDGE_STOP_WALL_S)
             except TimeoutError:
                 proc.kill()
                 await proc.wait()

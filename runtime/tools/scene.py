@@ -91,8 +91,8 @@ ALONG_X = Quaternion(y=math.sqrt(0.5), w=math.sqrt(0.5))
 
 TRACK_STEP_M = 1.0  # a flown-track point every metre moved
 TRACK_SEGMENT = 500  # points in one track entity: a long mission's track is sent in pieces
-TRACK_EVERY_S = 2.0  # mission s between updates of the piece being flown
-NAV_EVERY_S = 0.2  # mission s between vehicle poses (5 Hz): the nav itself is 10 Hz
+TRACK_EVERY_MISSION_S = 2.0  # between updates of the piece being flown
+NAV_EVERY_MISSION_S = 0.2  # between vehicle poses (5 Hz): the nav itself is 10 Hz
 # The vehicle drawn: an AsterX-sized torpedo, hull and nose cone.
 HULL_M, NOSE_M, DIAMETER_M = 3.6, 0.9, 0.5
 
@@ -275,9 +275,9 @@ class Scene:
             out += [(TF, self._ned_in_map()), (MARKER, self._marker())]
             self._marker_sent = True
         self.track.add(nav)
-        if nav.t_s - self.track.sent_t_s >= TRACK_EVERY_S:
+        if nav.t_s - self.track.sent_t_s >= TRACK_EVERY_MISSION_S:
             out += self._track_update(nav.t_s)
-        if nav.t_s - self._nav_t_s < NAV_EVERY_S:
+        if nav.t_s - self._nav_t_s < NAV_EVERY_MISSION_S:
             return out
         self._nav_t_s = nav.t_s
         pose = at(nav.north_m, nav.east_m, nav.depth_m, nav.heading_rad)
@@ -429,7 +429,8 @@ class Scene:
         changed = self.mode is not st.mode
         self.mode = st.mode
         # The status comes every second or so: the track's last metres go with it.
-        out = self._track_update(st.t_s) if st.t_s - self.track.sent_t_s >= TRACK_EVERY_S else []
+        due = st.t_s - self.track.sent_t_s >= TRACK_EVERY_MISSION_S
+        out = self._track_update(st.t_s) if due else []
         return out + (self._state(st.t_s) if changed else [])
 
     def _mission(self, ms: MissionStatus) -> list[Out]:

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from runtime.clock import MAX_EXTRAPOLATION_S, FollowerClock, MasterClock
+from runtime.clock import MAX_EXTRAPOLATION_WALL_S, FollowerClock, MasterClock
 
 
 class FakeTime:
@@ -54,7 +54,7 @@ def test_follower_time_stops_without_ticks_and_resumes():
     follower.observe(master.tick())
     mono.t += 10.0
     frozen = follower.now()
-    assert frozen == pytest.approx(MAX_EXTRAPOLATION_S * 10.0)
+    assert frozen == pytest.approx(MAX_EXTRAPOLATION_WALL_S * 10.0)
     assert follower.stale
     mono.t += 5.0
     assert follower.now() == frozen
