@@ -161,6 +161,110 @@ async def _watch_parent() -> None:
 DUMP_STACKS = signal.SIGUSR1
 
 
+class _Stop:
+    """What stops a service before it ends by itself: SIGINT, SIGTERM or its launcher gone.
+    Its task is cancelled once, and the first reason kept; once the service is winding down
+    on its own, a late signal changes nothing."""
+
+    def __init__(self) -> None:
+        task = asyncio.current_task()
+        assert task is not None
+        self._task = task
+        self.reason: str | None = None
+        self.finishing = False
+
+    def request(self, why: str) -> None:
+        if self.reason is None and not self.finishing:
+            self.reason = why
+            self._task.cancel()
+
+
+class _Serving:
+    """One service on an open session: the clock it keeps, the tasks beside it (health,
+    logs, the stall watch, the clock's ticks, the launcher), and what it leaves at the end."""
+
+    def __init__(self, service_cls: type[Service], config: ServiceConfig, bus: Bus,
+                 tap: logging_setup.LogTap, log: Any, health: _Health) -> None:
+        self.cls, self.config, self.bus = service_cls, config, bus
+        self.tap, self.log, self.health = tap, log, health
+        follow = config.clock == "sim" and not service_cls.owns_clock
+        clock: Clock = FollowerClock() if follow else WallClock()
+        self.clock = clock
+        logging_setup.set_mission_time(lambda: clock.now() if clock.ready else None)
+        self.ctx_ref: list[Context] = []
+        # An observer leaves no trace on the vehicle's bus, and could not: it joins read-only.
+        self.announce = not service_cls.observer
+        self.tokens: list[Any] = []
+
+    def on_ready(self) -> None:
+        # Declared after the service's own subscriptions on the same session, so whoever
+        # sees the token is already routed to them.
+        self.health.state = "running"
+        if self.announce:
+            self.tokens.append(self.bus.declare_presence(self.config.name))
+        self.log.info("service_ready")
+
+    async def run(self, params: Any, stop: _Stop) -> None:
+        """The service's own run(), once the clock is there, with the tasks beside it."""
+        config, clock, log = self.config, self.clock, self.log
+        async with asyncio.TaskGroup() as tg:
+            aux = self._beside(tg, stop)
+            try:
+                if not clock.ready:
+                    log.info("waiting_for_clock")
+                    await clock.wait_ready()
+                ctx = Context(name=config.name, service=self.cls, bus=self.bus, clock=clock,
+                              log=log, on_ready=self.on_ready)
+                self.ctx_ref.append(ctx)
+                service = self.cls(ctx, params)
+                log.info("service_started", pid=os.getpid(), clock=config.clock,
+                         speed=clock.speed)
+                if self.announce:
+                    aux.append(tg.create_task(_warn_unless_ready(ctx, log)))
+                    aux.append(tg.create_task(ctx.computing.renew()))
+                await service.run()
+                log.info("service_finished")
+            finally:
+                for t in aux:
+                    t.cancel()
+
+    def _beside(self, tg: asyncio.TaskGroup, stop: _Stop) -> list[asyncio.Task]:
+        config, bus = self.config, self.bus
+        # Dumped into a launcher's log, or a file; not over a terminal's display.
+        dump = config.supervised or not sys.stderr.isatty()
+        aux = [tg.create_task(_watch_stalls(self.log, dump))]
+        if self.announce:
+            aux += [
+                tg.create_task(_publish_health(bus, self.health, self.clock, self.ctx_ref)),
+                tg.create_task(_forward_logs(bus, self.tap, config.name, config.vehicle)),
+            ]
+        if isinstance(self.clock, FollowerClock):
+            aux.append(tg.create_task(self.clock.follow(aiter(bus.subscribe(CLOCK)))))
+        if config.supervised:
+            parent = tg.create_task(_watch_parent())
+            parent.add_done_callback(lambda t: t.cancelled() or stop.request("launcher_gone"))
+            aux.append(parent)
+        return aux
+
+    async def leave(self) -> None:
+        """Its last health and logs sent, its presence withdrawn, the session closed."""
+        config, bus, health = self.config, self.bus, self.health
+        if health.state != "failed":
+            health.state = "stopped"
+        try:
+            if self.announce:
+                bus.publisher(HEALTH, service=config.name).put(
+                    health.record(bus, self.clock, self.ctx_ref[0] if self.ctx_ref else None)
+                )
+                _flush_logs(bus.publisher(LOG, service=config.name), self.tap, config.name,
+                            config.vehicle)
+        except Exception as exc:  # the bus may already be gone; the exit status still says it
+            self.log.warning("final_health_not_sent", error=repr(exc))
+        for token in self.tokens:
+            token.undeclare()
+        await bus.close()
+
+
 async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) -> int:
     """Run one service until it finishes or is told to stop; the process's exit status."""
     tap = logging_setup.LogTap()
@@ -172,20 +276,10 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     faulthandler.register(DUMP_STACKS, file=sys.stderr, all_threads=True)
     log = structlog.get_logger(config.name)
     health = _Health(config.name)
-    me = asyncio.current_task()
-    assert me is not None
     loop = asyncio.get_running_loop()
-    stop_reason: list[str] = []
-    finishing = False
-
-    def request_stop(why: str) -> None:
-        # Once the service is winding down on its own, a late signal changes nothing.
-        if not stop_reason and not finishing:
-            stop_reason.append(why)
-            me.cancel()
-
+    stop = _Stop()
     for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, request_stop, signal.Signals(sig).name)
+        loop.add_signal_handler(sig, stop.request, signal.Signals(sig).name)
 
     try:
         bus = await Bus.open(config.bus, config.vehicle)
@@ -195,84 +289,22 @@ async def serve(service_cls: type[Service], params: Any, config: ServiceConfig) 
     except asyncio.CancelledError:
         return EXIT_OK
 
-    follow = config.clock == "sim" and not service_cls.owns_clock
-    clock: Clock = FollowerClock() if follow else WallClock()
-    logging_setup.set_mission_time(lambda: clock.now() if clock.ready else None)
-    ctx_ref: list[Context] = []
-    # An observer leaves no trace on the vehicle's bus, and could not: it joins read-only.
-    announce = not service_cls.observer
-    tokens: list[Any] = []
-
-    def on_ready() -> None:
-        # Declared after the service's own subscriptions on the same session, so whoever
-        # sees the token is already routed to them.
-        health.state = "running"
-        if announce:
-            tokens.append(bus.declare_presence(config.name))
-        log.info("service_ready")
-
+    serving = _Serving(service_cls, config, bus, tap, log, health)
     status = EXIT_OK
     try:
-        async with asyncio.TaskGroup() as tg:
-            # Dumped into a launcher's log, or a file; not over a terminal's display.
-            dump = config.supervised or not sys.stderr.isatty()
-            aux = [tg.create_task(_watch_stalls(log, dump))]
-            if announce:
-                aux += [
-                    tg.create_task(_publish_health(bus, health, clock, ctx_ref)),
-                    tg.create_task(_forward_logs(bus, tap, config.name, config.vehicle)),
-                ]
-            if isinstance(clock, FollowerClock):
-                aux.append(tg.create_task(clock.follow(aiter(bus.subscribe(CLOCK)))))
-            if config.supervised:
-                parent = tg.create_task(_watch_parent())
-                parent.add_done_callback(
-                    lambda t: t.cancelled() or request_stop("launcher_gone")
-                )
-                aux.append(parent)
-            try:
-                if not clock.ready:
-                    log.info("waiting_for_clock")
-                    await clock.wait_ready()
-                ctx = Context(name=config.name, service=service_cls, bus=bus, clock=clock,
-                              log=log, on_ready=on_ready)
-                ctx_ref.append(ctx)
-                service = service_cls(ctx, params)
-                log.info("service_started", pid=os.getpid(), clock=config.clock,
-                         speed=clock.speed)
-                if announce:
-                    aux.append(tg.create_task(_warn_unless_ready(ctx, log)))
-                    aux.append(tg.create_task(ctx.computing.renew()))
-                await service.run()
-                log.info("service_finished")
-            finally:
-                for t in aux:
-                    t.cancel()
+        await serving.run(params, stop)
     except asyncio.CancelledError:
-        if not stop_reason:
+        if stop.reason is None:
             raise
-        log.info("service_stopped", reason=stop_reason[0])
+        log.info("service_stopped", reason=stop.reason)
     except BaseExceptionGroup as group:  # a crash anywhere in the service
         status = EXIT_FAILED
         health.state = "failed"
         for exc in group.exceptions:
             log.error("service_failed", error=repr(exc), exc_info=exc)
     finally:
-        finishing = True
-        if health.state != "failed":
-            health.state = "stopped"
-        try:
-            if announce:
-                bus.publisher(HEALTH, service=config.name).put(
-                    health.record(bus, clock, ctx_ref[0] if ctx_ref else None)
-                )
-                _flush_logs(bus.publisher(LOG, service=config.name), tap, config.name,
-                            config.vehicle)
-        except Exception as exc:  # the bus may already be gone; the exit status still says it
-            log.warning("final_health_not_sent", error=repr(exc))
-        for token in tokens:
-            token.undeclare()
-        await bus.close()
+        stop.finishing = True
+        await serving.leave()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.remove_signal_handler(sig)
     return status

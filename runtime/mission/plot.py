@@ -39,7 +39,22 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
     path.parent.mkdir(parents=True, exist_ok=True)
     fig, (ax, prof) = plt.subplots(1, 2, figsize=(15, 7.5),
                                    gridspec_kw={"width_ratios": [1.25, 1]})
-    # Plan view, east to the right and north up: x = east, y = north.
+    _plan_view(ax, report, scenario, coverage)
+    _depth_profile(prof, report, scenario)
+    fig.tight_layout()
+    # What the map marks, also in words in the file (PNG text), for readers and checks.
+    marked = "; ".join(f"T{t.id} at [{t.center[0]:.1f}, {t.center[1]:.1f}] found in the "
+                       f"{t.found_in or 'survey'} at t = {t.found_t or 0:.0f} s"
+                       for t in report.targets)
+    fig.savefig(path, dpi=110, metadata={"Title": f"{report.scenario}: {report.result}",
+                                         "Description": f"targets: {marked or 'none'}"})
+    plt.close(fig)
+    return path
+
+
+def _plan_view(ax, report: MissionReport, scenario: Scenario, coverage: CoverageGrid) -> None:
+    """East to the right and north up (x = east, y = north): the coverage, the survey area
+    and track, the planned path, the track flown after the handover, gaps and targets."""
     cov = np.where(coverage.inside, coverage.covered.astype(float), np.nan)
     ext = [coverage.origin[1], coverage.origin[1] + coverage.shape[1] * coverage.cell_m,
            coverage.origin[0], coverage.origin[0] + coverage.shape[0] * coverage.cell_m]
@@ -66,6 +81,17 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
         poly = np.asarray(g.polygon)
         ax.add_patch(PolygonPatch(poly[:, ::-1], closed=True, fill=False, ec="tab:purple",
                                   lw=1.5, ls="--", label="gaps found" if k == 0 else None))
+    _targets(ax, report)
+    ax.set_aspect("equal")
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    ax.set_title(f"{report.scenario}: {report.result}, coverage {report.coverage.survey_pct:.1f}%"
+                 f" -> {report.coverage.final_pct:.1f}%")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
+    ax.grid(alpha=0.3)
+
+
+def _targets(ax, report: MissionReport) -> None:
     labelled = set()
     for t in report.targets:
         # Targets the backseat's own passes found stand out from the survey's.
@@ -79,15 +105,12 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
         when = f" ({t.found_in}, t = {t.found_t:.0f} s)" if late else ""
         ax.annotate(f"T{t.id}{when}", (t.center[1], t.center[0]), xytext=(6, 6),
                     textcoords="offset points", fontsize=9, color=edge)
-    ax.set_aspect("equal")
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
-    ax.set_title(f"{report.scenario}: {report.result}, coverage {report.coverage.survey_pct:.1f}%"
-                 f" -> {report.coverage.final_pct:.1f}%")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
-    ax.grid(alpha=0.3)
 
-    # Depth profile.
+
+def _depth_profile(prof, report: MissionReport, scenario: Scenario) -> None:
+    """Depth over mission time, with the seabed under the vehicle, the inspection depths,
+    the survey depth and the handover."""
+    t_handover = report.handover.survey_end_t
     rows = [r for r in report.trajectory if r[4] is not None]
     if rows:
         tt = np.array([r[0] for r in rows])
@@ -110,12 +133,3 @@ def draw_map(report: MissionReport, scenario: Scenario, coverage: CoverageGrid,
                    f"min altitude {lim.min_altitude if lim.min_altitude is not None else 0:.1f} m")
     prof.legend(loc="lower left", fontsize=8)
     prof.grid(alpha=0.3)
-    fig.tight_layout()
-    # What the map marks, also in words in the file (PNG text), for readers and checks.
-    marked = "; ".join(f"T{t.id} at [{t.center[0]:.1f}, {t.center[1]:.1f}] found in the "
-                       f"{t.found_in or 'survey'} at t = {t.found_t or 0:.0f} s"
-                       for t in report.targets)
-    fig.savefig(path, dpi=110, metadata={"Title": f"{report.scenario}: {report.result}",
-                                         "Description": f"targets: {marked or 'none'}"})
-    plt.close(fig)
-    return path

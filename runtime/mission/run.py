@@ -39,6 +39,7 @@ from runtime.mission.paths import DEFAULT_LAUNCH, find
 from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile
+from schemas.mission import MissionSetup
 from schemas.report import FlownLimits, MissionReport, ServiceRestart
 from schemas.scenario import Scenario
 from schemas.security import TlsFiles
@@ -148,24 +149,16 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                       tls: TlsFiles | None = None,
                       launch_file: Path = DEFAULT_LAUNCH,
                       out: IO[str] = sys.stdout) -> int:
-    log = structlog.get_logger("run")
+    """Fly one whole mission and report on it: its files read, its endpoint and run
+    directory taken, its services configured, flown, then reported; 0 only when completed."""
     scenario_file = find(scenario_file)
     scenario = load_yaml(Scenario, scenario_file)
     launch = load_yaml(LaunchFile, find(launch_file))
     out_dir = (report_file.parent if report_file else Path("out")).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
-    # Take the endpoint first: a second `auv run` on it must not touch the files of the one
-    # that is flying.
-    try:
-        claim = security.Claim(local_connect(listen)[0])
-    except security.SecurityError as exc:
-        out.write(f"auv run: {exc}\n")
+    claim = _claim(listen, out)
+    if claim is None:
         return EXIT_CONFIG
-    left = claim.leftovers
-    if any(left.values()):
-        out.write(f"auv run: a launcher on this endpoint was killed: ended "
-                  f"{len(left['processes'])} process(es) it left, removed "
-                  f"{len(left['files'])} password file(s)\n")
     mission_id, run_dir = new_run_dir(out_dir, scenario.name)
     if record_file is not None:
         launch = with_recorder(launch, record_file, scene=record_scene)
@@ -176,46 +169,90 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
         claim.release()
         out.write(f"auv run: {exc}\n")
         return EXIT_CONFIG
-    timeline_file = Path(setup.file("timeline"))
-    trajectory_file = Path(setup.file("trajectory"))
-    flown_file = Path(setup.file("flown"))
-    log_file = log_file or run_dir / f"{scenario.name}.log"
-    restarts: list[ServiceRestart] = []
-    heard: list[MissionListener] = []  # the listener, once the router is up
-    progress = Progress(out)
-
-    def echo_problems(name: str, record: dict[str, Any]) -> None:
-        if record.get("level") in ("warning", "error") or record.get("event") == "output":
-            progress.done()
-            text = {k: v for k, v in record.items() if k not in ("wall", "vehicle")}
-            out.write(f"  [{name}] {text}\n")
-
+    flight = _Flight(launch, scenario, out)
     started = time.monotonic()
-    with log_file.open("w") as logs:
-        # This process hears the mission and announces itself: nothing more.
-        me = security.Access(tokens=(PRESENCE_KEY.format(vehicle=launch.vehicle,
-                                                         service=PRESENCE),))
-        sup = Supervisor(launch, listen=listen, out=logs, on_child_line=echo_problems,
-                         tls=tls, claim=claim, clients={PRESENCE: me})
+    could_not = await flight.fly(listen=listen, tls=tls, claim=claim, speed=speed,
+                                 log_file=log_file or run_dir / f"{scenario.name}.log")
+    if could_not is not None:
+        return could_not
+    report = _report(flight, setup, started=started, speed=speed)
+    return _conclude(report, flight, scenario, report_file, plot_file, out)
 
-        def on_restart(r: Restart) -> None:
-            nav = heard[0].nav if heard else None
-            restarts.append(ServiceRestart(service=r.service, t=round(nav.t_s, 1) if nav
-                                           else None, reason=r.reason))
-            progress.done()
-            out.write(f"  [{r.service}] died ({r.reason})"
-                      f"{' and is started again' if r.restarted else ''}\n")
 
-        sup.on_restart = on_restart
-        attach = sup.connect[0]
-        out.write(f"auv run: {scenario.name} at speed {speed_text(speed)}; router "
-                  f"{', '.join(listen)}; logs {log_file}\n  {attach_hint(listen)}\n")
+def _claim(listen: list[str], out: IO[str]) -> security.Claim | None:
+    """The endpoint taken first: a second `auv run` on it must not touch the files of the
+    one that is flying. None (and why, on `out`) when it is taken."""
+    try:
+        claim = security.Claim(local_connect(listen)[0])
+    except security.SecurityError as exc:
+        out.write(f"auv run: {exc}\n")
+        return None
+    left = claim.leftovers
+    if any(left.values()):
+        out.write(f"auv run: a launcher on this endpoint was killed: ended "
+                  f"{len(left['processes'])} process(es) it left, removed "
+                  f"{len(left['files'])} password file(s)\n")
+    return claim
+
+
+class _Flight:
+    """The mission flown: the launcher supervising every service, this process hearing the
+    mission on the router and showing its progress, the services' problems and restarts
+    echoed, a signal ending it early."""
+
+    def __init__(self, launch: LaunchFile, scenario: Scenario, out: IO[str]) -> None:
+        self.launch, self.scenario, self.out = launch, scenario, out
+        self.restarts: list[ServiceRestart] = []
+        self.heard: MissionListener | None = None  # the listener, once the router is up
+        self.progress = Progress(out)
+        self.stopped: list[str] = []  # the signal that stopped it
+        self.ended: tuple[str, int] | None = None  # the `ends_launch` service and its exit
+
+    def echo_problems(self, name: str, record: dict[str, Any]) -> None:
+        if record.get("level") in ("warning", "error") or record.get("event") == "output":
+            self.progress.done()
+            text = {k: v for k, v in record.items() if k not in ("wall", "vehicle")}
+            self.out.write(f"  [{name}] {text}\n")
+
+    def on_restart(self, r: Restart) -> None:
+        nav = self.heard.nav if self.heard else None
+        self.restarts.append(ServiceRestart(service=r.service, t=round(nav.t_s, 1) if nav
+                                            else None, reason=r.reason))
+        self.progress.done()
+        self.out.write(f"  [{r.service}] died ({r.reason})"
+                       f"{' and is started again' if r.restarted else ''}\n")
+
+    async def fly(self, *, listen: list[str], tls: TlsFiles | None, claim: security.Claim,
+                  speed: float, log_file: Path) -> int | None:
+        """Until the frontseat's process ends the launch, or a signal comes; None when it
+        flew, else the exit status of a run that could not start."""
+        out, launch = self.out, self.launch
+        with log_file.open("w") as logs:
+            # This process hears the mission and announces itself: nothing more.
+            me = security.Access(tokens=(PRESENCE_KEY.format(vehicle=launch.vehicle,
+                                                             service=PRESENCE),))
+            sup = Supervisor(launch, listen=listen, out=logs, on_child_line=self.echo_problems,
+                             tls=tls, claim=claim, clients={PRESENCE: me})
+            sup.on_restart = self.on_restart
+            out.write(f"auv run: {self.scenario.name} at speed {speed_text(speed)}; router "
+                      f"{', '.join(listen)}; logs {log_file}\n  {attach_hint(listen)}\n")
+            could_not = await self._supervise_and_hear(sup)
+            if could_not is not None:
+                return could_not
+            assert self.heard is not None
+            self.progress.show(self.heard)
+            self.progress.done()
+        self.ended = sup.ended
+        return None
+
+    async def _supervise_and_hear(self, sup: Supervisor) -> int | None:
+        """The launcher's run, and beside it, once its router is up, this process on the
+        bus as itself: the listener and the progress line. A stop signal ends the launch."""
         loop = asyncio.get_running_loop()
-        stopped: list[str] = []
 
         def on_signal(name: str) -> None:
-            if not stopped:
-                stopped.append(name)
+            if not self.stopped:
+                self.stopped.append(name)
                 sup.finished.set()
 
         for sig in STOP_SIGNALS:
@@ -233,21 +270,22 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 assert sup.credentials is not None
                 creds = security.load(sup.credentials)
                 extra = security.client_config(creds.services[PRESENCE], creds.tls_root_ca)
+                attach = sup.connect[0]
                 try:
                     bus = await Bus.open(BusConfig(connect=(attach,), extra=extra),
-                                         launch.vehicle)
+                                         self.launch.vehicle)
                 except BusError as exc:
-                    out.write(f"auv run: cannot join its own router at {attach}: {exc}\n")
+                    self.out.write(f"auv run: cannot join its own router at {attach}: {exc}\n")
                     sup.finished.set()
                     await supervising
                     return EXIT_NO_BUS
-                rec = MissionListener(bus, scenario)
-                heard.append(rec)
+                rec = MissionListener(bus, self.scenario)
+                self.heard = rec
                 recording = tg.create_task(rec.run())
 
                 async def show() -> None:
                     while True:
-                        progress.show(rec)
+                        self.progress.show(rec)
                         await asyncio.sleep(PROGRESS_PERIOD_WALL_S)
 
                 showing = tg.create_task(show())
@@ -259,25 +297,41 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                 loop.remove_signal_handler(sig)
             if bus is not None:
                 await bus.close()  # an open session would hold the process at exit
-        progress.show(rec)
-        progress.done()
-    # The frontseat's own files are the vehicle's record; what was heard on the bus serves
-    # when they are missing (a run stopped early). Read once everything has stopped: blocking
-    # the loop here holds nobody up.
+        return None
+
+
+def _report(flight: _Flight, setup: MissionSetup, *, started: float,
+            speed: float) -> MissionReport:
+    """The report of what was heard, laid over the frontseat's own files, which are the
+    vehicle's record; what was heard on the bus serves when they are missing (a run stopped
+    early). Read once everything has stopped: blocking the loop here holds nobody up."""
+    timeline_file = Path(setup.file("timeline"))
+    trajectory_file = Path(setup.file("trajectory"))
+    flown_file = Path(setup.file("flown"))
     timeline = (load_json(Timeline, timeline_file).root
-                if timeline_file.exists() else None)  # noqa: ASYNC240
-    trajectory = (json.loads(trajectory_file.read_text())  # noqa: ASYNC240
-                  if trajectory_file.exists() else None)  # noqa: ASYNC240
+                if timeline_file.exists() else None)
+    trajectory = (json.loads(trajectory_file.read_text())
+                  if trajectory_file.exists() else None)
     limits = (load_json(FlownLimits, flown_file)
-              if flown_file.exists() else None)  # noqa: ASYNC240
+              if flown_file.exists() else None)
+    rec = flight.heard
+    assert rec is not None
     report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,
-                        trajectory=trajectory, limits=limits, restarts=restarts)
-    report = report.model_copy(update={"mission_id": mission_id, "run_dir": str(run_dir)})
-    if stopped:
+                        trajectory=trajectory, limits=limits, restarts=flight.restarts)
+    return report.model_copy(update={"mission_id": setup.mission_id, "run_dir": setup.run_dir})
+
+
+def _conclude(report: MissionReport, flight: _Flight, scenario: Scenario,
+              report_file: Path | None, plot_file: Path | None, out: IO[str]) -> int:
+    """The result told (stopped by a signal, or the vehicle's own process dead), the summary
+    printed, the report and the map written; 0 only for a completed mission."""
+    rec = flight.heard
+    assert rec is not None
+    if flight.stopped:
         report = report.model_copy(update={"result": "aborted",
-                                           "reason": f"stopped by {stopped[0]}"})
-    elif sup.ended is not None and sup.ended[1] != 0:
-        name, code = sup.ended
+                                           "reason": f"stopped by {flight.stopped[0]}"})
+    elif flight.ended is not None and flight.ended[1] != 0:
+        name, code = flight.ended
         t = f" at t = {rec.nav.t_s:.0f} s" if rec.nav else ""
         why = (f"the {name}, the vehicle's own process, died{t} ({exit_text(code)}): the "
                f"vehicle's state after that is unknown")
@@ -292,5 +346,5 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
 
         draw_map(report, scenario, rec.coverage, plot_file)
         out.write(f"  map: {plot_file}\n")
-    log.info("run_done", result=report.result)
+    structlog.get_logger("run").info("run_done", result=report.result)
     return 0 if report.result == "completed" else 1
