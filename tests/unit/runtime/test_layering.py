@@ -131,7 +131,9 @@ LAYERS: dict[str, frozenset[str]] = {
     "runtime": frozenset({"schemas"}),
     "runtime.tools": frozenset({"schemas", "runtime"}),
     "runtime.mission": frozenset({"schemas", "runtime", "runtime.tools"}),
-    "runtime.cli": frozenset({"schemas", "runtime", "runtime.tools", "runtime.mission"}),
+    # The command line finds the application's commands (`auv run`, `auv frontseat`) and the
+    # frontseats by entry point: it knows neither.
+    "runtime.cli": frozenset({"schemas", "runtime", "runtime.tools"}),
     "services": frozenset({"schemas", "runtime", "runtime.tools"}),
     "sim_frontseat.protocol": frozenset({"schemas", "runtime"}),
     "sim_frontseat.payload": frozenset({"schemas", "runtime", "sim_frontseat.protocol"}),
@@ -172,7 +174,8 @@ def allowed(importer: str, imported: str) -> bool:
     ("runtime.cli", "dune_frontseat.dune"), ("runtime.cli", "sim_frontseat.service"),
     ("runtime.cli", "services.planner"), ("runtime.bus", "runtime.mission.run"),
     ("runtime.bus", "runtime.tools.record"), ("runtime.mission.run", "runtime.cli"),
-    ("runtime.mission.run", "dune_frontseat.cli"), ("runtime.tools.scene", "runtime.mission.run"),
+    ("runtime.mission.run", "dune_frontseat.cli"), ("runtime.cli", "runtime.mission.cli"),
+    ("runtime.tools.scene", "runtime.mission.run"),
     ("schemas.nav", "runtime.bus"), ("services.planner.service", "services.detector.detect"),
     ("services.detector.detect", "sim_frontseat.world"),
     ("sim_frontseat.frontseat", "services.planner"),
@@ -189,7 +192,8 @@ def test_an_import_up_the_layers_or_across_services_is_refused(importer, importe
 
 
 def test_imports_down_the_layers_are_allowed():
-    assert allowed("runtime.cli", "runtime.mission.run")
+    assert allowed("runtime.cli", "runtime.tools.replay")
+    assert allowed("runtime.mission.cli", "runtime.commands")
     assert allowed("dune_frontseat.service", "sim_frontseat.protocol.envelope")
     assert allowed("dune_frontseat.service", "sim_frontseat.payload.payload")
     assert allowed("sim_frontseat.service", "sim_frontseat.vehicle")
@@ -209,7 +213,8 @@ def test_every_import_runs_down_the_layers(module):
 @pytest.mark.parametrize("module", sorted(m for m in ALL if m.startswith(
     ("services", "sim_frontseat", "dune_frontseat"))))
 def test_only_the_shells_touch_the_bus(module):
-    is_shell = module.endswith(".service") or module.endswith("__init__")
+    # A command (`cli`) serves over the bus as a service's shell does.
+    is_shell = module.endswith((".service", ".cli")) or module.endswith("__init__")
     bus_parts = {"runtime.bus", "runtime.service", "runtime.runner", "runtime.tasks"}
     if not is_shell:
         assert not (reachable(module) & bus_parts), f"{module} is an algorithm but uses the bus"
