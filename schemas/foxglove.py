@@ -40,7 +40,9 @@ class Vector3(Model):
     z: float = 0.0
 
 
-class Point3(Model):
+class ScenePoint3(Model):
+    """Foxglove's Point3 (named apart from our own, a north-east-depth tuple)."""
+
     x: float
     y: float
     z: float
@@ -59,7 +61,9 @@ class Quaternion(Model):
         return cls(z=math.sin(0.5 * angle_rad), w=math.cos(0.5 * angle_rad))
 
 
-class Pose(Model):
+class ScenePose(Model):
+    """Foxglove's Pose (named apart from the planner's)."""
+
     position: Vector3 = Field(default_factory=Vector3)
     orientation: Quaternion = Field(default_factory=Quaternion)
 
@@ -86,7 +90,7 @@ class LineType(IntEnum):
 
 
 class CubePrimitive(Model):
-    pose: Pose
+    pose: ScenePose
     size: Vector3
     color: Color
 
@@ -94,7 +98,7 @@ class CubePrimitive(Model):
 class CylinderPrimitive(Model):
     """Along its z axis; bottom_scale and top_scale shrink either end (0: a cone's tip)."""
 
-    pose: Pose
+    pose: ScenePose
     size: Vector3
     bottom_scale: float = Field(1.0, ge=0)
     top_scale: float = Field(1.0, ge=0)
@@ -103,25 +107,25 @@ class CylinderPrimitive(Model):
 
 class LinePrimitive(Model):
     type: LineType
-    pose: Pose = Field(default_factory=Pose)
+    pose: ScenePose = Field(default_factory=ScenePose)
     thickness: float = Field(gt=0)
     scale_invariant: bool = Field(description="thickness in pixels, not metres")
-    points: list[Point3]
+    points: list[ScenePoint3]
     color: Color
     colors: list[Color] = Field(default_factory=list)
     indices: list[int] = Field(default_factory=list)
 
 
 class TriangleListPrimitive(Model):
-    pose: Pose = Field(default_factory=Pose)
-    points: list[Point3] = Field(description="three per triangle, or shared through indices")
+    pose: ScenePose = Field(default_factory=ScenePose)
+    points: list[ScenePoint3] = Field(description="three per triangle, or shared through indices")
     color: Color
     colors: list[Color] = Field(default_factory=list, description="one per point, or none")
     indices: list[int] = Field(default_factory=list)
 
 
 class TextPrimitive(Model):
-    pose: Pose
+    pose: ScenePose
     billboard: bool = True
     font_size: float = Field(gt=0)
     scale_invariant: bool = True
@@ -192,7 +196,7 @@ class PoseInFrame(Wellknown):
 
     timestamp: Time
     frame_id: str
-    pose: Pose
+    pose: ScenePose
 
 
 class CovarianceType(IntEnum):

@@ -33,13 +33,13 @@ from schemas.foxglove import (
     Log,
     LogLevel,
     NavPlot,
-    Point3,
-    Pose,
     PoseInFrame,
     ProgressPlot,
     Quaternion,
     SceneEntity,
     SceneEntityDeletion,
+    ScenePoint3,
+    ScenePose,
     SceneUpdate,
     SetpointPlot,
     StatePlot,
@@ -126,12 +126,12 @@ DEPTH_RAMP = np.array([[1.0, 0.9, 0.3], [0.3, 0.8, 0.4], [0.2, 0.7, 0.8], [0.2, 
                        [0.1, 0.1, 0.4]])
 
 
-def p3(n: float, e: float, d: float) -> Point3:
-    return Point3(x=round(float(n), 3), y=round(float(e), 3), z=round(float(d), 3))
+def p3(n: float, e: float, d: float) -> ScenePoint3:
+    return ScenePoint3(x=round(float(n), 3), y=round(float(e), 3), z=round(float(d), 3))
 
 
-def at(n: float, e: float, d: float, yaw_rad: float = 0.0) -> Pose:
-    return Pose(position=Vector3(x=float(n), y=float(e), z=float(d)),
+def at(n: float, e: float, d: float, yaw_rad: float = 0.0) -> ScenePose:
+    return ScenePose(position=Vector3(x=float(n), y=float(e), z=float(d)),
                 orientation=Quaternion.about_z(yaw_rad))
 
 
@@ -179,7 +179,7 @@ def text(n: float, e: float, d: float, words: str, colour: Color, size: float = 
     return TextPrimitive(pose=at(n, e, d), font_size=size, color=colour, text=words)
 
 
-def line(kind: LineType, points: list[Point3], colour: Color, thickness: float = 2.0
+def line(kind: LineType, points: list[ScenePoint3], colour: Color, thickness: float = 2.0
          ) -> LinePrimitive:
     return LinePrimitive(type=kind, thickness=thickness, scale_invariant=True, points=points,
                          color=colour)
@@ -189,7 +189,7 @@ def line(kind: LineType, points: list[Point3], colour: Color, thickness: float =
 class _Track:
     """The flown track: points a metre apart, sent in pieces of TRACK_SEGMENT."""
 
-    pieces: list[list[Point3]] = field(default_factory=lambda: [[]])
+    pieces: list[list[ScenePoint3]] = field(default_factory=lambda: [[]])
     last: tuple[float, float, float] | None = None
     sent_t_s: float = -math.inf
     unsent: set[int] = field(default_factory=set)  # pieces with points not yet sent
@@ -214,7 +214,7 @@ class Scene:
         self.frame: LocalFrame | None = None
         self.track = _Track()
         self.paths: dict[str, SceneEntity] = {}  # by path id
-        self.path_points: dict[str, tuple[FollowPath, list[Point3]]] = {}
+        self.path_points: dict[str, tuple[FollowPath, list[ScenePoint3]]] = {}
         self.latest: dict[str, FoxgloveMessage] = {}
         self.mode: Mode | None = None  # the frontseat's, from its status and its events
         self.mission: MissionStatus | None = None
@@ -259,11 +259,11 @@ class Scene:
         return SceneEntity(timestamp=self._stamp, frame_id=frame, id=ident, **parts)
 
     def _marker(self) -> SceneUpdate:
-        hull = CylinderPrimitive(pose=Pose(orientation=ALONG_X),
+        hull = CylinderPrimitive(pose=ScenePose(orientation=ALONG_X),
                                  size=Vector3(x=DIAMETER_M, y=DIAMETER_M, z=HULL_M),
                                  color=VEHICLE_COLOUR)
         nose = CylinderPrimitive(
-            pose=Pose(position=Vector3(x=0.5 * (HULL_M + NOSE_M)), orientation=ALONG_X),
+            pose=ScenePose(position=Vector3(x=0.5 * (HULL_M + NOSE_M)), orientation=ALONG_X),
             size=Vector3(x=DIAMETER_M, y=DIAMETER_M, z=NOSE_M), top_scale=0.0,
             color=VEHICLE_COLOUR)
         return SceneUpdate(entities=[self._entity(VEHICLE, "vehicle", frame_locked=True,

@@ -104,9 +104,15 @@ def test_the_seabed_mesh_lies_on_the_planes(rows, cols, d0, gn, ge, cell):
     assert len(mesh.indices) == 6 * rows * cols and max(mesh.indices) < len(pts)
     assert len(mesh.colors) == len(pts)
     top = int(np.argmin(pts[:, 2]))
-    if np.ptp(pts[:, 2]) > 1e-3:
+    spread = float(np.ptp(pts[:, 2]))
+    if spread > 1e-3:
+        # The points are rounded to the millimetre, the colours made from the depths before:
+        # the shallowest point drawn may be up to a millimetre deeper than the shallowest
+        # depth, which moves its colour along the ramp by that fraction of the spread.
+        ramp = sc.DEPTH_RAMP
+        step = float(np.abs(np.diff(ramp, axis=0)).max()) * (len(ramp) - 1)
         assert [mesh.colors[top].r, mesh.colors[top].g, mesh.colors[top].b] == pytest.approx(
-            sc.DEPTH_RAMP[0].tolist(), abs=1e-3)
+            ramp[0].tolist(), abs=1e-3 + step * 1e-3 / (spread - 1e-3))
     # Every triangle's corners are three distinct points of one cell.
     tri = np.asarray(mesh.indices).reshape(-1, 3)
     assert all(len(set(t)) == 3 for t in tri.tolist())
