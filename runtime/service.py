@@ -6,17 +6,22 @@ holds the bus, the mission clock and a logger; it refuses topics the service did
 declare, so a service's surface is exactly what its class says. A service is announced to
 the others (its liveliness token) only when it calls `ctx.ready()`, once it has subscribed
 to what it reads and is able to serve: nobody needs to sleep to wait for it.
+
+The Context holds the service's compute lease (runtime.compute) for it while a query it
+serves is being handled, while a query it asks waits for its reply, and while a job of its
+worker pool (`ctx.worker_pool`) runs; `ctx.computing` is for the service's own exceptions.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Any, ClassVar, Generic, TypeVar
 
 from runtime.bus import Bus, Publisher, Queryable, Subscription
 from runtime.clock import Clock
 from runtime.compute import ComputeTracker
 from runtime.log import set_mission_time
+from runtime.workers import WorkerPool
 from schemas.base import Message, Model
 from schemas.system import COMPUTE
 from schemas.topic import Policy, QueryTopic, Topic
@@ -60,6 +65,26 @@ class Latest(Generic[M]):
         return value
 
 
+class ServedQueries(Generic[Req, Rep]):
+    """A service's queryable (`ctx.queryable`): each handler holds the compute lease while it
+    runs, from the query taken to its reply (or refusal, or error) made."""
+
+    def __init__(self, queryable: Queryable[Req, Rep], computing: ComputeTracker) -> None:
+        self.queryable = queryable
+        self._computing = computing
+        self._what = f"serve:{queryable.topic.name}"
+
+    async def serve(self, handler: Callable[[Req], Awaitable[Rep]], *,
+                    concurrency: int = 4) -> None:
+        """Answer queries until cancelled, up to `concurrency` at once (Queryable.serve)."""
+
+        async def leased(request: Req) -> Rep:
+            with self._computing(self._what):
+                return await handler(request)
+
+        await self.queryable.serve(leased, concurrency=concurrency)
+
+
 class Context:
     """What a running service may use. Built by the runner."""
 
@@ -78,8 +103,9 @@ class Context:
         self.is_ready = False
         compute = bus.publisher(COMPUTE, service=name)
         self.computing = ComputeTracker(name, compute.put)
-        """`with ctx.computing("plan"): ...` around heavy work: a simulated clock then runs
-        mission time at the vehicle computer's speed meanwhile."""
+        """The compute lease, for what the defaults do not cover: `ctx.computing.hold("what",
+        busy)` or `with ctx.computing("what"): ...`. A simulated clock runs mission time at
+        the vehicle computer's speed while it is held."""
 
     def ready(self) -> None:
         """Say that the service has subscribed to what it reads and can serve: only now is it
@@ -128,12 +154,22 @@ class Context:
 
     async def query(self, topic: QueryTopic[Req, Rep], request: Req, *, timeout_s: float,
                     **parts: str) -> Rep:
+        """Ask and wait for the reply (Bus.query), holding the compute lease until it comes
+        or the query fails: the asker waits on computing, the hops there and back included."""
         self._check(topic, self._reads, "queries")
-        return await self.bus.query(topic, request, timeout_s=timeout_s, **parts)
+        with self.computing(f"ask:{topic.name}"):
+            return await self.bus.query(topic, request, timeout_s=timeout_s, **parts)
 
-    def queryable(self, topic: QueryTopic[Req, Rep], **parts: str) -> Queryable[Req, Rep]:
+    def queryable(self, topic: QueryTopic[Req, Rep], **parts: str) -> ServedQueries[Req, Rep]:
         self._check(topic, self._writes, "serves")
-        return self.bus.queryable(topic, **parts)
+        return ServedQueries(self.bus.queryable(topic, **parts), self.computing)
+
+    def worker_pool(self, workers: int = 1, *, warm_up: Callable[[], Any] | None = None,
+                    nice: int = 0) -> WorkerPool:
+        """The service's pool of worker processes (WorkerPool): each job holds the compute
+        lease while it runs, unless it is run as `background`."""
+        return WorkerPool(workers, warm_up=warm_up, nice=nice, name=self.name,
+                          computing=self.computing)
 
 
 class Service:
@@ -153,6 +189,13 @@ class Service:
     #: True for a watcher from outside (a monitor): it joins with the read-only identity and
     #: leaves no trace on the vehicle's bus (no presence token, health or log records).
     observer: ClassVar[bool] = False
+
+    @classmethod
+    def mission_params(cls, setup: Any) -> dict[str, Any]:
+        """The parameters this service takes from a mission, given its setup (the
+        application's own type: the runtime knows none of the vehicle's schemas); they
+        override the launch file's. None by default."""
+        return {}
 
     def __init__(self, ctx: Context, params: Any) -> None:
         self.ctx = ctx

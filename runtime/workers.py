@@ -5,7 +5,8 @@ Spawned, not forked: the service runs Zenoh's threads, which a fork would copy m
 Each worker ignores Ctrl-C (the service shuts the pool down in order), may run at a lower
 priority, is killed by the kernel if the service dies (so no worker outlives it), keeps none
 of the service's output pipes, and is warmed up as soon as the pool opens, so the first real
-job does not pay for imports.
+job does not pay for imports. A job holds the service's compute lease while it runs (see
+runtime.compute), unless it is background work that nothing waits for.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
 import structlog
+
+from runtime.compute import ComputeTracker
 
 T = TypeVar("T")
 
@@ -57,19 +60,23 @@ def _worker_init(service_pid: int, tie: bool, nice: int) -> None:
 
 
 class WorkerPool:
-    """`async with WorkerPool(n, warm_up=f) as pool: await pool.run(fn, *args)`.
+    """`async with WorkerPool(n, warm_up=f) as pool: await pool.run(fn, *args)`; a service
+    gets its own from `ctx.worker_pool(n, ...)`, whose jobs hold its compute lease.
 
     `warm_up` runs once in each worker when the pool opens; `await pool.warmed()` waits for
-    it. A warm-up that fails is logged, not raised: the worker still serves.
+    it. A warm-up that fails is logged, not raised: the worker still serves. The warm-up holds
+    no lease: a service warms up before it says it is ready.
     """
 
     def __init__(self, workers: int = 1, *, warm_up: Callable[[], Any] | None = None,
-                 nice: int = 0, name: str = "workers") -> None:
+                 nice: int = 0, name: str = "workers",
+                 computing: ComputeTracker | None = None) -> None:
         if workers < 1:
             raise ValueError("a pool has at least one worker")
         self._workers = workers
         self._warm_up = warm_up
         self._nice = nice
+        self._computing = computing
         self._log = structlog.get_logger(name)
         self._pool: ProcessPoolExecutor | None = None
         self._warming: list[asyncio.Future] = []
@@ -112,7 +119,16 @@ class WorkerPool:
         """Return once every worker has run its warm-up (or failed it)."""
         await asyncio.gather(*self._warming, return_exceptions=True)
 
-    async def run(self, fn: Callable[..., T], *args: Any) -> T:
-        """`fn(*args)` in a worker; `fn` and its arguments must be picklable."""
+    async def run(self, fn: Callable[..., T], *args: Any, background: bool = False) -> T:
+        """`fn(*args)` in a worker; `fn` and its arguments must be picklable, and so must what
+        it returns or raises (an exception is raised here as the worker raised it).
+
+        The job holds the compute lease until it ends, however it ends. `background`: work
+        that nothing waits for (the detector's refits as the survey goes), which holds no
+        lease, so a simulated clock runs on at its own speed meanwhile."""
         assert self._pool is not None, "use the pool inside `async with`"
-        return await asyncio.get_running_loop().run_in_executor(self._pool, fn, *args)
+        job = asyncio.get_running_loop().run_in_executor(self._pool, fn, *args)
+        if background or self._computing is None:
+            return await job
+        with self._computing(f"worker:{getattr(fn, '__name__', 'job')}"):
+            return await job

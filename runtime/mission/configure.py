@@ -30,12 +30,10 @@ def configure_services(launch: LaunchFile, setup: MissionSetup) -> LaunchFile:
     launch file names a service that is not installed."""
     services = []
     for spec in launch.services:
-        hook = getattr(plugins.load(spec.service), "mission_params", None)
         params: dict[str, Any] = dict(spec.params)
-        if hook is not None:
-            # Each is told of the others, not of itself.
-            params.update(hook(setup.model_copy(
-                update={"crew": [c for c in setup.crew if c != spec.name]})))
+        # Each is told of the others, not of itself.
+        params.update(plugins.load(spec.service).mission_params(setup.model_copy(
+            update={"crew": [c for c in setup.crew if c != spec.name]})))
         services.append(spec.model_copy(update={"params": params}))
     return launch.model_copy(update={"services": services})
 

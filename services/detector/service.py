@@ -7,6 +7,10 @@ backseat's passes, and the mission handler asks it (the DETECT query) to detect 
 each subarea is flown: the updated report keeps the targets' ids and says which are new, and
 when and in what each target was first found. The latest report and the bathymetry model are
 retained on the bus for services that start later.
+
+The compute lease: the runtime holds it for a DETECT query and for every worker job but the
+running refits during the survey (background: the survey does not wait for them); the
+detector holds it itself from the survey's end to its report (the wait for the last pings).
 """
 
 from __future__ import annotations
@@ -22,7 +26,6 @@ from pydantic import Field
 from runtime.bus import Subscription
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
-from runtime.workers import WorkerPool
 from schemas.base import Model
 from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatEvent
@@ -118,8 +121,7 @@ class Detector(Service):
         pings = self.ctx.subscribe(MULTIBEAM)
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
         queries = self.ctx.queryable(DETECT)
-        async with WorkerPool(1, warm_up=_warm_up,
-                              name=self.ctx.name) as pool:
+        async with self.ctx.worker_pool(1, warm_up=_warm_up) as pool:
             self.pool = pool
             await pool.warmed()
             await pool.run(_start, spec, self.params.seed)
@@ -170,19 +172,19 @@ class Detector(Service):
         def joined(batches: list[np.ndarray]) -> np.ndarray:
             return np.concatenate(batches) if batches else np.zeros((0, 3), np.float32)
 
-        with self.ctx.computing("detect"):
-            await self.pool.run(_replay, joined(reported), ids, joined(since))
+        await self.pool.run(_replay, joined(reported), ids, joined(since))
         self.log.info("spool_resumed", pings=replay.pings, soundings=replay.soundings,
                       updates=len(reported) + len(since), reports=self.reports,
                       surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
                       took_s=round(time.perf_counter() - started, 3))
 
     async def _fed(self, up_to_seq: int | None, report: bool) -> DetectResult | None:
-        """One update of the worker's detection, spooled first (a restart makes it again)."""
+        """One update of the worker's detection, spooled first (a restart makes it again). A
+        report is waited for; an update without one is background work."""
         batch = self.buffer.take(up_to_seq)
         if self.spool is not None:
             self.spool.feed(up_to_seq, report)
-        return await self.pool.run(_feed, batch, report)
+        return await self.pool.run(_feed, batch, report, background=not report)
 
     def _on_ping(self, ping: MultibeamPing) -> None:
         taken = self.buffer.add(ping)
@@ -260,8 +262,7 @@ class Detector(Service):
 
     async def _on_query(self, request: DetectRequest) -> DetectionReport:
         await self.surveyed.wait()
-        with self.ctx.computing("detect"):
-            return await self._report(request.during, None, time.perf_counter(), request.label)
+        return await self._report(request.during, None, time.perf_counter(), request.label)
 
     async def _report(self, during: str, up_to_seq: int | None, since: float,
                       label: str = "") -> DetectionReport:

@@ -27,11 +27,12 @@ from services.path_follower.los import LosParams
 from services.path_follower.queue import PathQueue
 
 # This close to the end of what it was given (mission s at the path's speed), the backseat is
-# about to decide what comes next, or that the mission is done: the follower says so (as
-# computing: a simulated clock then runs at the computer's speed), in step with the
-# navigation it answers, so at the same mission time at any speed. The handler's word would
-# come a hop later, which at speed max is seconds of mission.
-DECIDING_AHEAD_S = 8.0
+# about to decide what comes next, or that the mission is done: the follower holds the compute
+# lease (a simulated clock then runs at the computer's speed), in step with the navigation it
+# answers, so at the same mission time at any speed. The handler's word would come a hop
+# later, which at speed max is seconds of mission. It is the follower's own hold: no query
+# and no worker job, which the runtime holds the lease for, is under way then.
+DECIDING_AHEAD_MISSION_S = 8.0
 
 
 class FollowerParams(Model):
@@ -101,7 +102,7 @@ class PathFollower(Service):
         step = self.paths.step(nav.t_s, nav, self.ctx.name, in_control, self.params.speed_mps)
         speed = self.params.speed_mps or max(nav.surge_mps, 0.1)
         self.ctx.computing.hold("deciding", bool(in_control) and
-                                self.paths.ahead_m() < DECIDING_AHEAD_S * speed)
+                                self.paths.ahead_m() < DECIDING_AHEAD_MISSION_S * speed)
         if step.setpoint is not None:
             self.setpoints.put(step.setpoint)
         if step.progress is not None:

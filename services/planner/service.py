@@ -1,6 +1,7 @@
 """The planner as a service: answers the PLAN query with `plan()`, each solve in a worker
 process (planning is CPU-bound), several queries in flight; a query the planner cannot answer
-gets a RefuseQuery with the planner's reason, never a crash.
+gets a RefuseQuery with the planner's reason, never a crash. The runtime holds the compute
+lease while a query is handled.
 """
 
 from __future__ import annotations
@@ -8,16 +9,17 @@ from __future__ import annotations
 import asyncio
 import math
 import time
-from typing import Any
+from dataclasses import dataclass
 
+import numpy as np
 from pydantic import Field
 
 from runtime.bus import RefuseQuery
 from runtime.service import Service
-from runtime.workers import WorkerPool
 from schemas.base import Model
 from schemas.planning import PlanReply, PlanRequest, Route
 from schemas.topics import PLAN
+from services.planner import PlanError
 
 
 class PlannerParams(Model):
@@ -32,26 +34,32 @@ class PlannerParams(Model):
         "for drills and tests of the handler's holds")
 
 
-def solve(request: PlanRequest, margin_m: float, smooth: bool,
-          smooth_time_s: float) -> dict[str, Any]:
-    """One plan, in a worker process: the reply's fields, or the planner's error."""
-    from services.planner import PlanError, plan  # the worker imports it once, on first use
+@dataclass(frozen=True)
+class Solved:
+    """What a worker sends back of a plan: the path and how it was made."""
+
+    points: np.ndarray  # (M, 3) [north, east, depth] m
+    stage: str
+    length_m: float
+    note: str
+
+
+def solve(request: PlanRequest, margin_m: float, smooth: bool, smooth_time_s: float) -> Solved:
+    """One plan, in a worker process. Raises PlanError (which crosses the process as itself)
+    when the planner cannot answer."""
+    from services.planner import plan  # the worker imports it once, on first use
 
     def pose(p) -> tuple[float, float, float, float]:
         return (p.north_m, p.east_m, p.depth_m, math.degrees(p.heading_rad))
 
     lim = request.limits
-    try:
-        result = plan(pose(request.start), pose(request.goal), lim.speed_mps,
-                      lim.min_turn_radius_m, lim.max_vertical_speed_mps, request.budget_s,
-                      request.seed, seabed=request.bathymetry, obstacles=request.obstacles,
-                      min_altitude=lim.min_altitude_m, max_depth=lim.max_depth_m,
-                      area=request.area_m, smooth=smooth, margin=margin_m,
-                      smooth_time_s=smooth_time_s)
-    except PlanError as exc:
-        return {"error": exc.reason, "detail": exc.message}
-    return {"points": result.path, "stage": result.stage, "length_m": result.length,
-            "note": result.note}
+    result = plan(pose(request.start), pose(request.goal), lim.speed_mps,
+                  lim.min_turn_radius_m, lim.max_vertical_speed_mps, request.budget_s,
+                  request.seed, seabed=request.bathymetry, obstacles=request.obstacles,
+                  min_altitude=lim.min_altitude_m, max_depth=lim.max_depth_m,
+                  area=request.area_m, smooth=smooth, margin=margin_m,
+                  smooth_time_s=smooth_time_s)
+    return Solved(result.path, result.stage, result.length, result.note)
 
 
 def warm_up() -> None:
@@ -77,31 +85,31 @@ class Planner(Service):
 
         async def handle(request: PlanRequest) -> PlanReply:
             nonlocal answered, failed
-            with self.ctx.computing("plan"):
-                started = time.perf_counter()
+            started = time.perf_counter()
+            try:
                 if p.first_delay_s and answered + failed == 0:
                     await asyncio.sleep(p.first_delay_s)  # wall: it stands for computing
                 out = await pool.run(solve, request, p.margin_m, p.smooth, p.smooth_time_s)
-                planning_s = time.perf_counter() - started
-            if "error" in out:
+            except PlanError as exc:
                 failed += 1
                 self.ctx.detail = f"{answered} planned, {failed} refused"
                 self.log.info("plan_refused", request_id=request.request_id,
-                              reason=out["error"], detail=out["detail"][:200])
-                raise RefuseQuery(out["error"], out["detail"][:500])
+                              reason=exc.reason, detail=exc.message[:200])
+                raise RefuseQuery(exc.reason, exc.message[:500]) from None
+            planning_s = time.perf_counter() - started
             answered += 1
             self.ctx.detail = f"{answered} planned, {failed} refused"
-            self.log.info("planned", request_id=request.request_id, stage=out["stage"],
-                          length_m=round(out["length_m"], 1), planning_s=round(planning_s, 3))
-            path = Route(path_id=request.request_id, points=out["points"],
+            self.log.info("planned", request_id=request.request_id, stage=out.stage,
+                          length_m=round(out.length_m, 1), planning_s=round(planning_s, 3))
+            path = Route(path_id=request.request_id, points=out.points,
                          speed_mps=request.limits.speed_mps)
-            return PlanReply(request_id=request.request_id, path=path, stage=out["stage"],
-                             planning_s=planning_s, length_m=out["length_m"],
-                             note=out["note"][:500])
+            return PlanReply(request_id=request.request_id, path=path, stage=out.stage,
+                             planning_s=planning_s, length_m=out.length_m,
+                             note=out.note[:500])
 
         # Ready once warm: the mission starts only then, so the warm-up takes no CPU from it
         # and the first query does not wait behind it.
-        async with WorkerPool(p.workers, warm_up=warm_up, name=self.ctx.name) as pool:
+        async with self.ctx.worker_pool(p.workers, warm_up=warm_up) as pool:
             await pool.warmed()
             self.ctx.ready()
             await queries.serve(handle, concurrency=p.workers + p.queue)
