@@ -33,7 +33,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from schemas.detection import CoverageGap  # noqa: E402
 from schemas.frontseat import Mode  # noqa: E402
 from schemas.mission import MissionSpec  # noqa: E402
 from schemas.scenario import BoxTarget, Scenario  # noqa: E402
@@ -107,8 +106,7 @@ def fly(world: Scenario) -> Outcome:
 
     spec = _spec(world)
     lines = []
-    for g, cells in zip(survey.gaps, survey.gap_cells, strict=True):
-        gap = CoverageGap(id=g.id, polygon_m=g.polygon, area_m2=g.area, cells=cells)
+    for gap in survey.gaps:
         lines += list(fill_lanes(gap, spec, survey.bathymetry).lines)
     sonar = MultibeamSonar(world.multibeam, sim.world, world.seed + 1)
     fill = pings_along_lines(sonar, lines, world.vehicle.speed / world.multibeam.rate)
@@ -135,20 +133,20 @@ def fly(world: Scenario) -> Outcome:
         truth = Truth(height, footprint, seen[0] < 0.5 * seen[1],
                       covered=bool(counts[cell] > 0))
         top = float(sim.world.seabed_depth(*t.center)) - height
-        near = [(math.dist(d.center, t.center), k) for k, d in enumerate(final.targets)]
+        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(final.targets)]
         if near:
             dist, k = min(near)
             if dist <= CENTRE_TOL_M + 0.5 * math.sqrt(footprint):
                 used.add(k)
                 truth.centre_err_m = dist
-                truth.top_err_m = abs(final.targets[k].top_depth - top)
+                truth.top_err_m = abs(final.targets[k].top_depth_m - top)
                 truth.found = dist <= CENTRE_TOL_M and truth.top_err_m <= TOP_TOL_M
         out.truths.append(truth)
     for k, d in enumerate(final.targets):
         if k not in used:
             out.false += 1
-            out.false_what.append(f"[{d.center[0]:.0f}, {d.center[1]:.0f}] "
-                                  f"{d.size[0]:.1f}x{d.size[1]:.1f}x{d.size[2]:.2f} m")
+            out.false_what.append(f"[{d.center_m[0]:.0f}, {d.center_m[1]:.0f}] "
+                                  f"{d.size_m[0]:.1f}x{d.size_m[1]:.1f}x{d.size_m[2]:.2f} m")
     return out
 
 

@@ -5,7 +5,8 @@ A cell's own plane depends on its own soundings alone (its draws are its own, se
 neighbour check and the target search are redone over the whole grid from the cached fits, and
 a target keeps its id from report to report. So an update gives exactly what a batch detection
 over the same soundings would, and costs what the new soundings cost.
-Pure: no bus and no clock; `timings` is the compute time of each stage.
+Pure: no bus and no clock; `timings` is the compute time of each stage. What it finds is in the
+bus's types (radians); degrees are for the report and `detect()`, at their edges.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from schemas.bathymetry import BathymetryModel
+from schemas.detection import CoverageGap, DetectedTarget
 from schemas.geometry import as_polygon, contains
-from schemas.report import ReportGap, ReportTarget
 from services.detector.gaps import find_gaps
 from services.detector.identity import Identities
 from services.detector.planes import (
@@ -34,7 +35,7 @@ from services.detector.planes import (
 )
 from services.detector.significance import Evidence, judge
 from services.detector.store import CellStore
-from services.detector.targets import find_targets
+from services.detector.targets import TargetBox, find_targets
 
 # Soundings this many local noise sigmas above their plane may belong to a target's rim or
 # walls (the lower of the two thresholds; see find_targets), but never less than half the
@@ -52,13 +53,13 @@ MIN_LINK_M = 0.5
 
 
 @dataclass
-class DetectResult:
-    """What a detection found. `gaps[i]` covers `gap_cells[i]` cells of the gap grid;
-    `new_ids` are the targets no earlier update had."""
+class Findings:
+    """What an update found, in the bus's types: targets with their ids (each one's
+    `found_t_s` and `found_in` are the service's to say), and gaps with the gap-grid cells
+    they cover. `new_ids` are the targets no earlier update had."""
 
-    targets: list[ReportTarget]
-    gaps: list[ReportGap]
-    gap_cells: list[int]
+    targets: list[DetectedTarget]
+    gaps: list[CoverageGap]
     bathymetry: BathymetryModel
     soundings: int  # soundings used: those inside the plane grid
     noise_m: float  # median noise of the seabed cells about their planes
@@ -131,12 +132,12 @@ class Detection:
     def restore_ids(self, ids: dict) -> None:
         """Take the ids of another Detection (`ids()`): an update over the same soundings then
         gives its targets the ids they had there, and new ones the ids after them."""
-        known = [ReportTarget.model_validate(t) for t in ids["known"]]
+        known = [DetectedTarget.model_validate(t) for t in ids["known"]]
         self.identities.known = {t.id: t for t in known}
         self.identities.next_id = int(ids["next_id"])
         self.identities.retired = {int(k): int(v) for k, v in ids.get("retired", [])}
 
-    def update(self) -> DetectResult:
+    def update(self) -> Findings:
         """Refit the cells with new soundings and report over all of them."""
         t0 = time.perf_counter()
         timings = {"store": self._store_s}
@@ -158,20 +159,19 @@ class Detection:
         self._refresh_candidates(fit, changed)
         t3 = time.perf_counter()
         timings["candidates"] = t3 - t2
-        targets, rejected = self._targets(fit)
-        new_ids = self.identities.assign(targets)
+        boxes, rejected = self._targets(fit)
+        targets, new_ids = self.identities.assign(boxes)
         t4 = time.perf_counter()
         timings["targets"] = t4 - t3
-        gaps, gap_cells = self._gaps()
+        gaps = self._gaps()
         timings["gaps"] = time.perf_counter() - t4
         g = self.grid
         bathy = BathymetryModel(t_s=0.0, origin_m=(g.origin_n_m, g.origin_e_m), cell_m=g.cell_m,
                                 planes=fit.planes)
         timings["total"] = time.perf_counter() - t0 + timings["store"]
-        return DetectResult(targets=targets, gaps=gaps, gap_cells=gap_cells, bathymetry=bathy,
-                            soundings=len(self.store), noise_m=fit.noise_m, new_ids=new_ids,
-                            merged=dict(self.identities.retired),
-                            rejected=rejected, changed_cells=len(changed), timings=timings)
+        return Findings(targets=targets, gaps=gaps, bathymetry=bathy, soundings=len(self.store),
+                        noise_m=fit.noise_m, new_ids=new_ids, merged=dict(self.identities.retired),
+                        rejected=rejected, changed_cells=len(changed), timings=timings)
 
     def _changed_cells(self, fit: PlaneFit, dirty: np.ndarray) -> np.ndarray:
         """Cells whose candidates may differ from the last update's: new soundings, or a
@@ -201,7 +201,8 @@ class Detection:
         self._cand_pts = np.concatenate([self._cand_pts[~stale], pts[keep]])[order]
         self._cand_height = np.concatenate([self._cand_height[~stale], height[keep]])[order]
 
-    def _targets(self, fit: PlaneFit) -> tuple[list[ReportTarget], list[Evidence]]:
+    def _targets(self, fit: PlaneFit) -> tuple[list[TargetBox], list[Evidence]]:
+        """The significant boxes centred in the area, and the evidence of those judged not."""
         planes = fit.planes.reshape(-1, 3)
 
         def surroundings(centre: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -227,21 +228,17 @@ class Detection:
                 kept.append(box)
             else:
                 rejected.append(evidence)
-        targets = [ReportTarget(id=-1, center=b.center_ne_m, size=(b.length_m, b.width_m,
-                                                                    b.height_m),
-                                yaw=float(np.degrees(b.yaw_rad)), top_depth=b.top_depth_m,
-                                points=b.points) for b in kept]
-        return targets, rejected
+        return kept, rejected
 
-    def _gaps(self) -> tuple[list[ReportGap], list[int]]:
+    def _gaps(self) -> list[CoverageGap]:
         g = self.grid
         cn, ce = g.centres()
         inside = contains(self.poly, cn, ce)
         counts = self.store.counts.reshape(g.rows, g.cols)
         found = find_gaps(counts, inside, self.min_soundings, (g.origin_n_m, g.origin_e_m),
                           g.cell_m)
-        return ([ReportGap(id=k, polygon=x.polygon_ne_m, area=x.area_m2)
-                 for k, x in enumerate(found)], [x.cells for x in found])
+        return [CoverageGap(id=k, polygon_m=x.polygon_ne_m, area_m2=x.area_m2, cells=x.cells)
+                for k, x in enumerate(found)]
 
     def _density(self, cell: int) -> float:
         """Soundings per m^2 of the seabed around a cell: the median of the 5 x 5 block's

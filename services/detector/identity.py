@@ -18,7 +18,8 @@ import math
 
 import shapely
 
-from schemas.report import ReportTarget
+from schemas.detection import DetectedTarget
+from services.detector.targets import TargetBox
 
 MATCH_M = 2.0  # footprints this close are the same object
 # A known target is a piece of a box whose footprint, grown by MATCH_M, covers this share of
@@ -26,36 +27,53 @@ MATCH_M = 2.0  # footprints this close are the same object
 ABSORB_SHARE = 0.5
 
 
-def footprint(t: ReportTarget) -> shapely.Polygon:
-    """The target's oriented box in plan view, [north, east]."""
-    length, width = max(t.size[0], 0.1), max(t.size[1], 0.1)
-    c, s = math.cos(math.radians(t.yaw)), math.sin(math.radians(t.yaw))
-    corners = [(t.center[0] + a * c * length / 2 - b * s * width / 2,
-                t.center[1] + a * s * length / 2 + b * c * width / 2)
+def footprint(center_m: tuple[float, float], length_m: float, width_m: float,
+              yaw_rad: float) -> shapely.Polygon:
+    """An oriented box in plan view, [north, east]."""
+    length, width = max(length_m, 0.1), max(width_m, 0.1)
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    corners = [(center_m[0] + a * c * length / 2 - b * s * width / 2,
+                center_m[1] + a * s * length / 2 + b * c * width / 2)
                for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
     return shapely.Polygon(corners)
+
+
+def target_footprint(t: DetectedTarget) -> shapely.Polygon:
+    return footprint(t.center_m, t.size_m[0], t.size_m[1], t.yaw_rad)
+
+
+def box_footprint(box: TargetBox) -> shapely.Polygon:
+    return footprint(box.center_ne_m, box.length_m, box.width_m, box.yaw_rad)
+
+
+def target(box: TargetBox, target_id: int) -> DetectedTarget:
+    """A box found, as the target of that id."""
+    return DetectedTarget(id=target_id, center_m=box.center_ne_m,
+                          size_m=(box.length_m, box.width_m, box.height_m),
+                          yaw_rad=box.yaw_rad, top_depth_m=box.top_depth_m, points=box.points)
 
 
 class Identities:
     """The ids given so far, each with its target's latest box, to match new boxes against."""
 
     def __init__(self) -> None:
-        self.known: dict[int, ReportTarget] = {}
+        self.known: dict[int, DetectedTarget] = {}
         self.next_id = 0
         self.retired: dict[int, int] = {}  # each merged id -> the id of the target it is in now
 
-    def assign(self, targets: list[ReportTarget]) -> list[int]:
-        """Give each target (in place) its id; the ids that are new. Pieces of one object
-        that had ids of their own are merged (`retired`)."""
+    def assign(self, boxes: list[TargetBox]) -> tuple[list[DetectedTarget], list[int]]:
+        """The boxes as targets, each with its id; and the ids that are new. Pieces of one
+        object that had ids of their own are merged (`retired`)."""
         known = list(self.known.values())
-        old_fps = [footprint(old).buffer(MATCH_M) for old in known]
-        new_fps = [footprint(t).buffer(MATCH_M) for t in targets]
+        old_fps = [target_footprint(old).buffer(MATCH_M) for old in known]
+        new_fps = [box_footprint(box).buffer(MATCH_M) for box in boxes]
         pairs = []
         for i, fp in enumerate(new_fps):
             for j, old_fp in enumerate(old_fps):
                 overlap = fp.intersection(old_fp).area
                 if overlap > 0:
-                    pairs.append((-overlap, math.dist(targets[i].center, known[j].center), i, j))
+                    apart = math.dist(boxes[i].center_ne_m, known[j].center_m)
+                    pairs.append((-overlap, apart, i, j))
         pairs.sort()
         ids: dict[int, int] = {}  # target index -> its id
         taken_old: set[int] = set()
@@ -65,7 +83,7 @@ class Identities:
             ids[i] = known[j].id
             taken_old.add(j)
         # Known targets no box matched that a box now takes in: pieces of that box's object.
-        loose = [(j, footprint(known[j])) for j in range(len(known)) if j not in taken_old]
+        loose = [(j, target_footprint(known[j])) for j in range(len(known)) if j not in taken_old]
         claimed: set[int] = set()
         for i, fp in enumerate(new_fps):
             pieces = [known[j].id for j, own in loose if known[j].id not in claimed
@@ -81,12 +99,12 @@ class Identities:
                     self.retired = {old: keep if to == k else to
                                     for old, to in self.retired.items()}
                     self.retired[k] = keep
-        fresh = []
-        for i, t in enumerate(targets):
+        fresh, targets = [], []
+        for i, box in enumerate(boxes):
             if i not in ids:
                 ids[i] = self.next_id
                 self.next_id += 1
                 fresh.append(ids[i])
-            t.id = ids[i]
-            self.known[t.id] = t.model_copy()
-        return fresh
+            targets.append(target(box, ids[i]))
+            self.known[ids[i]] = targets[-1]
+        return targets, fresh

@@ -16,7 +16,6 @@ detector holds it itself from the survey's end to its report (the wait for the l
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 from typing import Any
 
@@ -27,12 +26,12 @@ from runtime.bus import Subscription
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
-from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
-from services.detector.detection import Detection, DetectResult
+from services.detector.detection import Detection, Findings
 from services.detector.soundings import PingBuffer
 from services.detector.spool import Replay, Spool
 
@@ -57,7 +56,7 @@ def _start(spec: MissionSpec, seed: int) -> None:
                            ping_spacing=spec.vehicle.speed / spec.multibeam.rate, seed=seed)
 
 
-def _feed(soundings: np.ndarray, report: bool) -> DetectResult | None:
+def _feed(soundings: np.ndarray, report: bool) -> Findings | None:
     """In the worker: keep the soundings and refit; the full result when asked for one."""
     assert _detection is not None, "the worker was not started"
     _detection.add(soundings)
@@ -178,7 +177,7 @@ class Detector(Service):
                       surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
                       took_s=round(time.perf_counter() - started, 3))
 
-    async def _fed(self, up_to_seq: int | None, report: bool) -> DetectResult | None:
+    async def _fed(self, up_to_seq: int | None, report: bool) -> Findings | None:
         """One update of the worker's detection, spooled first (a restart makes it again). A
         report is waited for; an update without one is background work."""
         batch = self.buffer.take(up_to_seq)
@@ -297,22 +296,22 @@ class Detector(Service):
         return report
 
 
-def to_message(result: DetectResult, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
+def to_message(result: Findings, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
                during: str = "survey", found: dict[int, tuple[float, str]] | None = None,
                new_ids: list[int] | None = None) -> DetectionReport:
     """The bus message of a result; `found`: when and in what each target id first came (of
     the ids merged into others, only those a report has told are news)."""
     found = found or {}
+
+    def first(target_id: int) -> dict:
+        t_first, during_first = found.get(target_id, (t_s, during))
+        return {"found_t_s": t_first, "found_in": during_first}
+
     return DetectionReport(
         t_s=t_s, seq=seq, during=during,
         new_ids=list(result.new_ids if new_ids is None else new_ids),
         merged={k: v for k, v in result.merged.items() if k in found},
         soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
-        targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
-                                yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,
-                                points=t.points, found_t_s=found.get(t.id, (t_s, during))[0],
-                                found_in=found.get(t.id, (t_s, during))[1])
-                 for t in result.targets],
-        gaps=[CoverageGap(id=g.id, polygon_m=g.polygon, area_m2=g.area, cells=cells)
-              for g, cells in zip(result.gaps, result.gap_cells, strict=True)],
+        targets=[t.model_copy(update=first(t.id)) for t in result.targets],
+        gaps=result.gaps,
     )

@@ -27,7 +27,8 @@ def examples(n: int) -> settings:
 
 
 def key(t):
-    return (t.center, t.size, t.yaw, t.top_depth, t.points)
+    """A target as Detection finds it (the bus's type), less its id."""
+    return (t.center_m, t.size_m, t.yaw_rad, t.top_depth_m, t.points)
 
 
 @examples(10)
@@ -44,11 +45,20 @@ def test_an_updated_detection_equals_one_over_the_same_soundings(objects, cuts, 
     for a, b in itertools.pairwise(bounds):
         live.add(pts[a:b])
         last = live.update()
-    batch = detect(pts, cloud.area, seed=3)
-    assert np.array_equal(last.bathymetry.planes, batch.bathymetry.planes)
-    assert sorted(map(key, last.targets)) == sorted(map(key, batch.targets))
-    assert [g.polygon for g in last.gaps] == [g.polygon for g in batch.gaps]
-    assert last.soundings == batch.soundings
+    batch = Detection(cloud.area, seed=3)
+    batch.add(pts)
+    once = batch.update()
+    assert np.array_equal(last.bathymetry.planes, once.bathymetry.planes)
+    assert sorted(map(key, last.targets)) == sorted(map(key, once.targets))
+    assert last.gaps == once.gaps
+    assert last.soundings == once.soundings
+    # detect() is that one update, in the report's terms (degrees)
+    public = detect(pts, cloud.area, seed=3)
+    assert sorted((t.center, t.size, t.yaw, t.top_depth, t.points) for t in public.targets) == (
+        sorted((t.center_m, t.size_m, float(np.degrees(t.yaw_rad)), t.top_depth_m, t.points)
+               for t in once.targets))
+    assert [(g.polygon, g.area) for g in public.gaps] == [(g.polygon_m, g.area_m2)
+                                                          for g in once.gaps]
 
 
 @examples(6)
@@ -120,7 +130,7 @@ def test_a_target_seen_again_keeps_its_id_and_is_never_a_second_one(objects, chu
         result = live.update()
         issued |= set(result.new_ids)
         for t in result.targets:
-            near = [math.dist(t.center, truth.center) for truth in cloud.targets]
+            near = [math.dist(t.center_m, truth.center) for truth in cloud.targets]
             ids_of[int(np.argmin(near))].add(t.id)
         assert len({t.id for t in result.targets}) == len(result.targets)
         assert not {t.id for t in result.targets} & set(result.merged)
@@ -145,7 +155,7 @@ def test_a_target_in_a_skipped_lane_is_found_when_the_lane_is_filled():
     live.add(survey(fill, bed, [box], seed=2).soundings)
     after = live.update()
     assert len(after.targets) == 1 and after.new_ids == [after.targets[0].id]
-    assert math.dist(after.targets[0].center, box.center) < 1.0
+    assert math.dist(after.targets[0].center_m, box.center) < 1.0
 
 
 PLAN_AREA = [(0.0, 0.0), (0.0, 140.0), (120.0, 140.0), (120.0, 0.0)]
