@@ -37,7 +37,7 @@ from services.detector.spool import Replay, Spool
 
 BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
-BATCH_POLL_S = 0.05
+BATCH_POLL_WALL_S = 0.05
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
 
 _detection: Detection | None = None  # the worker process's own, for the whole mission
@@ -221,7 +221,7 @@ class Detector(Service):
         pings come fast; always sleeps at least once."""
         started = time.monotonic()
         while True:
-            await asyncio.sleep(BATCH_POLL_S)
+            await asyncio.sleep(BATCH_POLL_WALL_S)
             if (self.buffer.waiting_soundings >= BATCH_SOUNDINGS
                     or time.monotonic() - started >= BATCH_WALL_S):
                 return

@@ -22,8 +22,8 @@ from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
 
 DONE_SHOWN = 50  # the newest done paths each progress message lists
-PROGRESS_PERIOD_S = 1.0  # mission time
-NAV_STALE_S = 2.0  # no setpoint from a navigation fix older than this (mission time)
+PROGRESS_PERIOD_MISSION_S = 1.0
+NAV_STALE_MISSION_S = 2.0  # no setpoint from a navigation fix older than this
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ class PathQueue:
         active = self.current()
         setpoint = None
         changed = False
-        fresh = nav is not None and t_s - nav.t_s <= NAV_STALE_S
+        fresh = nav is not None and t_s - nav.t_s <= NAV_STALE_MISSION_S
         if in_control is False:
             self.hold = None
         elif active is not None and fresh:
@@ -92,7 +92,7 @@ class PathQueue:
         progress = None
         if changed or t_s >= self._next_progress_s:
             progress = self.progress(t_s, self._cross_track_m)
-            self._next_progress_s = t_s + PROGRESS_PERIOD_S
+            self._next_progress_s = t_s + PROGRESS_PERIOD_MISSION_S
         return Step(setpoint, progress)
 
     def receive(self, cmd: FollowPath) -> None:

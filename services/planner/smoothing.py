@@ -36,7 +36,7 @@ OBJECTIVE_PER_POINT = 0.03
 MAX_GRID = 80  # seabed grid nodes per side: CasADi's B-spline fit grows fast with the grid
 MAX_LONGER = 1.02  # a smoothed path more than 2% longer than the RRT* path is not an improvement
 RADIUS_CHECK = 0.95  # post-check: three-point turn radius at least this times min_turn_radius
-MIN_SOLVE_S = 0.05  # IPOPT is not started with less wall time than this left of the limit
+MIN_SOLVE_WALL_S = 0.05  # IPOPT is not started with less wall time than this left of the limit
 IPOPT_OPTIONS = {
     "print_time": False,  # CasADi's timing table
     "ipopt.print_level": 0,
@@ -290,7 +290,7 @@ def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Moti
     # None: no limit but IPOPT's iterations (the same answer on any machine).
     built = time.perf_counter()
     left_s = math.inf if time_limit_s is None else time_limit_s - (built - started)
-    if left_s < MIN_SOLVE_S:
+    if left_s < MIN_SOLVE_WALL_S:
         return Smoothed(None, f"building the program took {built - started:.2f} s of the "
                         f"{time_limit_s:g} s limit", built - started, 0.0)
     opti.solver("ipopt", IPOPT_OPTIONS | ({} if math.isinf(left_s)
