@@ -118,6 +118,58 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
     Raises PlanError with reason invalid_request, start_invalid, goal_invalid or no_path.
     """
     started = time.perf_counter()
+    query, validity = _checked_query(
+        start, goal, speed=speed, min_turn_radius=min_turn_radius,
+        max_vertical_speed=max_vertical_speed, min_altitude=min_altitude, max_depth=max_depth,
+        min_depth=min_depth, budget_s=budget_s, seed=seed, margin=margin, seabed=seabed,
+        obstacles=obstacles, area=area)
+    s, g, limits = query.start, query.goal, query.limits
+    # The search flies a hair under the steepest slope: a 1 m chord of a climbing turn is
+    # shorter than the arc, so its slope is higher by a factor of about 1 + (1/R)^2 / 24.
+    derate = 1.0 - max(1e-4, (1.0 / limits.min_turn_radius_m) ** 2 / 12.0)
+    space = StateSpace(limits.min_turn_radius_m, math.asin(derate * limits.max_slope))
+    optimum = airplane_length_scalar(s, g, limits.min_turn_radius_m, limits.gamma_max_rad)
+    if optimum <= 1e-9:  # the vehicle is already there, heading and all
+        timings = {"prepare": time.perf_counter() - started, "total": time.perf_counter() - started}
+        points = np.vstack([s[:3], g[:3]])
+        return PlanResult(points, 0.0, "rrt_star", timings, "start and goal are the same pose",
+                          (math.degrees(s[3]), math.degrees(g[3])), points, 0.0, 0.0, {})
+    lo, hi = _search_box(query, validity)
+    rrt = RRTStar(space, validity, s, g, lo, hi, np.random.default_rng(query.budget.seed),
+                  check_step_m=CHECK_STEP_M)
+    prepared = time.perf_counter()
+    if iterations is not None and not (isinstance(iterations, int) and iterations > 0):
+        raise PlanError(INVALID_REQUEST, "iterations must be a positive integer")
+    solution = rrt.solve(query.budget.time_s, iterations)
+    searched = time.perf_counter()
+    if solution is None:
+        within = f"{budget_s:g} s" if iterations is None else f"{iterations} samples"
+        raise PlanError(NO_PATH, f"no path found within {within}")
+    rrt_points = _polyline(rrt, solution)
+    problems = smoothing.check_path(rrt_points, s, g, limits, validity)
+    if problems:  # cannot happen for checked edges; refuse rather than return a bad path
+        raise PlanError(NO_PATH, "the search's path failed its checks: " + _describe(problems))
+    timings = {"prepare": prepared - started, "rrt_star": searched - prepared}
+    stage, note, points = _smoothed(rrt_points, solution, query, validity, smooth,
+                                    smooth_time_s, timings, searched)
+    d0, d1 = points[1] - points[0], points[-1] - points[-2]
+    headings = (math.degrees(math.atan2(d0[1], d0[0])), math.degrees(math.atan2(d1[1], d1[0])))
+    timings["total"] = time.perf_counter() - started
+    stats = {"iterations": solution.iterations, "vertices": solution.vertices,
+             "first_solution_s": solution.first_solution_s, "improvements": solution.improvements,
+             "edge_checks": rrt.edge_checks, "optimal": float(solution.optimal)}
+    return PlanResult(points, _length(points), stage, timings, note, headings, rrt_points,
+                      _length(rrt_points), optimum, stats)
+
+
+def _checked_query(start: Sequence[float], goal: Sequence[float], *, speed: float,
+                   min_turn_radius: float, max_vertical_speed: float, min_altitude: float,
+                   max_depth: float | None, min_depth: float, budget_s: float, seed: int,
+                   margin: float, seabed: BathymetryModel | float | None,
+                   obstacles: Sequence[Obstacle], area: Sequence[Sequence[float]] | None,
+                   ) -> tuple[Query, Validity]:
+    """The query in radians and what is valid where; PlanError if either is not sound, or
+    the start or the goal is not valid."""
     s = state(start, "start")
     g = state(goal, "goal")
     s[3], g[3] = math.radians(s[3]), math.radians(g[3])
@@ -141,55 +193,28 @@ def plan(start: Sequence[float], goal: Sequence[float], speed: float = 1.5,
         problems = validity.problems(x[None, :3])
         if problems:
             raise PlanError(reason, f"the {name} is {_describe(problems)}")
+    return query, validity
 
-    # The search flies a hair under the steepest slope: a 1 m chord of a climbing turn is
-    # shorter than the arc, so its slope is higher by a factor of about 1 + (1/R)^2 / 24.
-    derate = 1.0 - max(1e-4, (1.0 / limits.min_turn_radius_m) ** 2 / 12.0)
-    space = StateSpace(limits.min_turn_radius_m, math.asin(derate * limits.max_slope))
-    optimum = airplane_length_scalar(s, g, limits.min_turn_radius_m, limits.gamma_max_rad)
-    if optimum <= 1e-9:  # the vehicle is already there, heading and all
-        timings = {"prepare": time.perf_counter() - started, "total": time.perf_counter() - started}
-        points = np.vstack([s[:3], g[:3]])
-        return PlanResult(points, 0.0, "rrt_star", timings, "start and goal are the same pose",
-                          (math.degrees(s[3]), math.degrees(g[3])), points, 0.0, 0.0, {})
-    lo, hi = _search_box(query, validity)
-    rrt = RRTStar(space, validity, s, g, lo, hi, np.random.default_rng(query.budget.seed),
-                  check_step_m=CHECK_STEP_M)
-    prepared = time.perf_counter()
-    if iterations is not None and not (isinstance(iterations, int) and iterations > 0):
-        raise PlanError(INVALID_REQUEST, "iterations must be a positive integer")
-    solution = rrt.solve(query.budget.time_s, iterations)
-    searched = time.perf_counter()
-    if solution is None:
-        within = f"{budget_s:g} s" if iterations is None else f"{iterations} samples"
-        raise PlanError(NO_PATH, f"no path found within {within}")
-    points = _polyline(rrt, solution)
-    problems = smoothing.check_path(points, s, g, limits, validity)
-    if problems:  # cannot happen for checked edges; refuse rather than return a bad path
-        raise PlanError(NO_PATH, "the search's path failed its checks: " + _describe(problems))
-    timings = {"prepare": prepared - started, "rrt_star": searched - prepared}
-    stage, note, rrt_points = "rrt_star", "", points
-    if smooth and solution.optimal:
+
+def _smoothed(points: np.ndarray, solution: Solution, query: Query, validity: Validity,
+              smooth: bool, smooth_time_s: float | None, timings: dict[str, float],
+              searched: float) -> tuple[str, str, np.ndarray]:
+    """The stage, the note and the points of the answer: the search's path smoothed when
+    smoothing is asked for, could help and passes its checks, else the search's own. The
+    smoothing's times go into `timings` ("smoothing": since the search ended, at `searched`)."""
+    if not smooth:
+        return "rrt_star", "smoothing not requested", points
+    if solution.optimal:
         # The Dubins-airplane path itself: no path is shorter, and its slope is constant.
-        note = "the search's path is the Dubins-airplane optimum; nothing to smooth"
-    elif smooth:
-        result = smoothing.smooth(points, s, g, limits, validity, time_limit_s=smooth_time_s)
-        timings["smoothing"] = time.perf_counter() - searched
-        timings["smoothing_build"], timings["smoothing_solve"] = result.build_s, result.solve_s
-        if result.points is not None:
-            stage, points = "smoothed", result.points
-        else:
-            note = result.note
-    else:
-        note = "smoothing not requested"
-    d0, d1 = points[1] - points[0], points[-1] - points[-2]
-    headings = (math.degrees(math.atan2(d0[1], d0[0])), math.degrees(math.atan2(d1[1], d1[0])))
-    timings["total"] = time.perf_counter() - started
-    stats = {"iterations": solution.iterations, "vertices": solution.vertices,
-             "first_solution_s": solution.first_solution_s, "improvements": solution.improvements,
-             "edge_checks": rrt.edge_checks, "optimal": float(solution.optimal)}
-    return PlanResult(points, _length(points), stage, timings, note, headings, rrt_points,
-                      _length(rrt_points), optimum, stats)
+        return ("rrt_star", "the search's path is the Dubins-airplane optimum; nothing to smooth",
+                points)
+    result = smoothing.smooth(points, query.start, query.goal, query.limits, validity,
+                              time_limit_s=smooth_time_s)
+    timings["smoothing"] = time.perf_counter() - searched
+    timings["smoothing_build"], timings["smoothing_solve"] = result.build_s, result.solve_s
+    if result.points is not None:
+        return "smoothed", "", result.points
+    return "rrt_star", result.note, points
 
 
 def _length(points: np.ndarray) -> float:

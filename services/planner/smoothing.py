@@ -192,99 +192,11 @@ def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Moti
     count = math.ceil(length / NODE_SPACING_M)
     if count < 4:
         return Smoothed(None, "path too short to smooth")
-    ref = resample(points, count)
-    n_free = count - 1
-    r = RADIUS_FACTOR * limits.min_turn_radius_m
-    tan_g = math.tan(math.asin(SLOPE_DERATE * limits.max_slope))
-    l_max = MAX_SEGMENT_M / math.sqrt(1.0 + tan_g * tan_g)  # then segments are <= 1 m in 3D
-    ref_psi, goal_psi = _unwrapped_headings(ref, float(start[3]), float(goal[3]))
-    ref_d = np.diff(ref, axis=0)
-
-    opti = ca.Opti()
-    x = opti.variable(3, n_free)
-    psi = opti.variable(1, count)
-    ell = opti.variable(1, count)
-    p = ca.horzcat(ca.DM(start[:3]), x, ca.DM(goal[:3]))
-    d = p[:, 1:] - p[:, :-1]  # 3 x count
-    opti.subject_to(d[0, :] == ell * ca.cos(psi))
-    opti.subject_to(d[1, :] == ell * ca.sin(psi))
-    opti.subject_to(opti.bounded(MIN_SEGMENT_M, ell, l_max))
-    opti.subject_to(opti.bounded(-tan_g * ell, d[2, :], tan_g * ell))
-    turn = psi[1:] - psi[:-1]
-    reach = (ell[:-1] + ell[1:]) / (2.0 * r)
-    opti.subject_to(opti.bounded(-reach, turn, reach))
-    opti.subject_to(psi[0] == float(start[3]))
-    opti.subject_to(psi[count - 1] == goal_psi)
-
-    pad = max(2.0 * limits.min_turn_radius_m, 20.0)
-    lo = ref[:, :2].min(axis=0) - pad
-    hi = ref[:, :2].max(axis=0) + pad
-    opti.subject_to(opti.bounded(lo[0], x[0, :], hi[0]))
-    opti.subject_to(opti.bounded(lo[1], x[1, :], hi[1]))
-    # Each limit keeps a margin inside the true one. Start and goal may sit right at a limit,
-    # so near them the margin is only what the reference has, growing with the distance from
-    # the nearer end by END_RAMP (m per m, well under the steepest climb): the program stays
-    # feasible there, and keeps its full margin everywhere else.
-    inner = ref[1:-1]
-    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
-    from_end = np.minimum(along, along[-1] - along)[1:-1]
-    mids_ref = 0.5 * (ref[1:] + ref[:-1])
-    z_lo = np.minimum(validity.min_depth_m + DEPTH_MARGIN_M, inner[:, 2] + END_RAMP * from_end)
-    opti.subject_to(x[2, :] >= ca.DM(z_lo).T)
-    if math.isfinite(validity.max_depth_m):
-        z_hi = np.maximum(validity.max_depth_m - DEPTH_MARGIN_M,
-                          inner[:, 2] - END_RAMP * from_end)
-        opti.subject_to(x[2, :] <= ca.DM(z_hi).T)
-    if validity.seabed is not None:
-        seabed, _ = _seabed_interpolant(validity, lo, hi)
-        bed_ref = np.asarray(seabed(inner[:, :2].T)).ravel()
-        need = np.minimum(validity.min_altitude_m + ALTITUDE_MARGIN_M,
-                          bed_ref - inner[:, 2] + END_RAMP * from_end)
-        bed = seabed.map(n_free)(x[:2, :])
-        opti.subject_to(bed - x[2, :] >= ca.DM(need).T)
-    both = np.vstack([inner, mids_ref])
-    for box in validity.boxes:
-        # Only boxes near the corridor matter.
-        if box.distance(ref).min() > pad + 3.0 * limits.min_turn_radius_m:
-            continue
-        half = np.array([box.half_length_m, box.half_width_m, 0.5 * (box.bottom_m - box.top_m)])
-        power = _box_power(float(half.max()))
-        centre = np.array([box.north_m, box.east_m, 0.5 * (box.top_m + box.bottom_m)])
-
-        def box_norm(pts, lib, box=box, centre=centre, half=half, power=power):
-            """||(along, across, up) / half||_p of points (3 x M), with numpy or CasADi."""
-            dn, de = pts[0, :] - centre[0], pts[1, :] - centre[1]
-            a = dn * box.cos_yaw + de * box.sin_yaw
-            b = -dn * box.sin_yaw + de * box.cos_yaw
-            c = pts[2, :] - centre[2]
-            total = (a / half[0]) ** power + (b / half[1]) ** power + (c / half[2]) ** power
-            return lib.power(total, 1.0 / power)
-
-        # The points and the middle of every segment, as the post-check sees them.
-        q = ca.horzcat(x, 0.5 * (p[:, 1:] + p[:, :-1]))
-        both_from_end = np.concatenate([from_end, np.minimum(along[:-1], along[-1] - along[1:])])
-        floor = np.minimum(3.0 ** (1.0 / power),
-                           box_norm(both.T, np) + END_RAMP * both_from_end / half.max())
-        opti.subject_to(box_norm(q, ca) >= ca.DM(floor).T)
-    if validity.area is not None:
-        planes = _convex_halfplanes(validity.area)
-        if planes is not None:  # a non-convex area is left to the post-check
-            normals, offsets = planes
-            inside = normals @ inner[:, :2].T + END_RAMP * from_end  # (edges, points)
-            floor = np.minimum(offsets[:, None] + AREA_MARGIN_M, inside)
-            opti.subject_to(ca.DM(normals) @ x[:2, :] >= ca.DM(floor))
-
-    # Length, normalised by the reference's; smoothness terms scaled so that turning at the
-    # minimum radius, or swinging between full climb and full dive, costs about 1 per point.
-    h = length / count
-    j_length = ca.sum2(ca.sqrt(ell * ell + d[2, :] * d[2, :])) / length
-    j_turn = ca.sumsqr(turn) * (r / h) ** 2 / count
-    slope = d[2, :] / ell
-    j_pitch = ca.sumsqr(slope[1:] - slope[:-1]) / (2.0 * tan_g) ** 2 / count
-    opti.minimize(OBJECTIVE_PER_POINT * count * (j_length + SMOOTH_WEIGHT * (j_turn + j_pitch)))
-    opti.set_initial(x, ref[1:-1].T)
-    opti.set_initial(psi, ref_psi[None, :])
-    opti.set_initial(ell, np.maximum(np.hypot(ref_d[:, 0], ref_d[:, 1]), MIN_SEGMENT_M)[None, :])
+    prog = _Program(resample(points, count), start, goal, limits)
+    prog.keep_in_depth_and_above_the_seabed(validity)
+    prog.keep_off_the_boxes(validity, limits)
+    prog.keep_in_the_area(validity)
+    prog.minimise(length)
     # time_limit_s bounds the whole smoothing, so that a plan's reply is never later than the
     # search's budget plus this limit: IPOPT gets what the building has left of it.
     # None: no limit but IPOPT's iterations (the same answer on any machine).
@@ -293,26 +205,156 @@ def smooth(points: np.ndarray, start: np.ndarray, goal: np.ndarray, limits: Moti
     if left_s < MIN_SOLVE_WALL_S:
         return Smoothed(None, f"building the program took {built - started:.2f} s of the "
                         f"{time_limit_s:g} s limit", built - started, 0.0)
-    opti.solver("ipopt", IPOPT_OPTIONS | ({} if math.isinf(left_s)
-                                          else {"ipopt.max_wall_time": float(left_s)}))
+    prog.opti.solver("ipopt", IPOPT_OPTIONS | ({} if math.isinf(left_s)
+                                               else {"ipopt.max_wall_time": float(left_s)}))
     try:
-        sol = opti.solve()
+        sol = prog.opti.solve()
     except RuntimeError:
-        stats = opti.stats()
+        stats = prog.opti.stats()
         return Smoothed(None, f"IPOPT failed: {stats.get('return_status', 'error')}",
                         built - started, time.perf_counter() - built,
                         int(stats.get("iter_count", 0)))
     solved = time.perf_counter()
-    stats = sol.stats()
-    out = np.vstack([start[:3], np.asarray(sol.value(x)).T.reshape(-1, 3), goal[:3]])
-    result = Smoothed(None, "", built - started, solved - built, int(stats.get("iter_count", 0)))
+    out = np.vstack([start[:3], np.asarray(sol.value(prog.x)).T.reshape(-1, 3), goal[:3]])
+    result = Smoothed(None, "", built - started, solved - built,
+                      int(sol.stats().get("iter_count", 0)))
+    result.note = _refusal(out, length, start, goal, limits, validity)
+    if not result.note:
+        result.points = out
+    return result
+
+
+def _refusal(out: np.ndarray, length: float, start: np.ndarray, goal: np.ndarray,
+             limits: MotionLimits, validity: Validity) -> str:
+    """Why the smoothed path is not used (a limit broken on the true models, or no shorter
+    than the search's), or "" when it is."""
     problems = check_path(out, start, goal, limits, validity)
     if problems:
-        result.note = "smoothed path failed its checks: " + "; ".join(problems)
-        return result
+        return "smoothed path failed its checks: " + "; ".join(problems)
     new_length = float(np.linalg.norm(np.diff(out, axis=0), axis=1).sum())
     if new_length > MAX_LONGER * length:
-        result.note = f"smoothing lengthened the path ({new_length:.1f} m vs {length:.1f} m)"
-        return result
-    result.points = out
-    return result
+        return f"smoothing lengthened the path ({new_length:.1f} m vs {length:.1f} m)"
+    return ""
+
+
+class _Program:
+    """The smoothing program as it is built, step by step (the order of its constraints is
+    the order IPOPT sees them in): the variables and the vehicle's own limits first, on the
+    reference `ref` (the search's path resampled, which is also the initial guess)."""
+
+    def __init__(self, ref: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                 limits: MotionLimits) -> None:
+        self.ref = ref
+        count = self.count = len(ref) - 1
+        self.n_free = count - 1
+        r = self.r = RADIUS_FACTOR * limits.min_turn_radius_m
+        tan_g = self.tan_g = math.tan(math.asin(SLOPE_DERATE * limits.max_slope))
+        l_max = MAX_SEGMENT_M / math.sqrt(1.0 + tan_g * tan_g)  # then segments are <= 1 m in 3D
+        self.ref_psi, goal_psi = _unwrapped_headings(ref, float(start[3]), float(goal[3]))
+
+        opti = self.opti = ca.Opti()
+        x = self.x = opti.variable(3, self.n_free)
+        psi = self.psi = opti.variable(1, count)
+        ell = self.ell = opti.variable(1, count)
+        p = self.p = ca.horzcat(ca.DM(start[:3]), x, ca.DM(goal[:3]))
+        d = self.d = p[:, 1:] - p[:, :-1]  # 3 x count
+        opti.subject_to(d[0, :] == ell * ca.cos(psi))
+        opti.subject_to(d[1, :] == ell * ca.sin(psi))
+        opti.subject_to(opti.bounded(MIN_SEGMENT_M, ell, l_max))
+        opti.subject_to(opti.bounded(-tan_g * ell, d[2, :], tan_g * ell))
+        turn = self.turn = psi[1:] - psi[:-1]
+        reach = (ell[:-1] + ell[1:]) / (2.0 * r)
+        opti.subject_to(opti.bounded(-reach, turn, reach))
+        opti.subject_to(psi[0] == float(start[3]))
+        opti.subject_to(psi[count - 1] == goal_psi)
+
+        # The points stay near the reference.
+        self.pad = max(2.0 * limits.min_turn_radius_m, 20.0)
+        lo = self.lo = ref[:, :2].min(axis=0) - self.pad
+        hi = self.hi = ref[:, :2].max(axis=0) + self.pad
+        opti.subject_to(opti.bounded(lo[0], x[0, :], hi[0]))
+        opti.subject_to(opti.bounded(lo[1], x[1, :], hi[1]))
+        # Each limit keeps a margin inside the true one. Start and goal may sit right at a
+        # limit, so near them the margin is only what the reference has, growing with the
+        # distance from the nearer end by END_RAMP (m per m, well under the steepest climb):
+        # the program stays feasible there, and keeps its full margin everywhere else.
+        self.inner = ref[1:-1]
+        along = self.along = np.concatenate(
+            [[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+        self.from_end = np.minimum(along, along[-1] - along)[1:-1]
+
+    def keep_in_depth_and_above_the_seabed(self, validity: Validity) -> None:
+        opti, x, inner, from_end = self.opti, self.x, self.inner, self.from_end
+        z_lo = np.minimum(validity.min_depth_m + DEPTH_MARGIN_M,
+                          inner[:, 2] + END_RAMP * from_end)
+        opti.subject_to(x[2, :] >= ca.DM(z_lo).T)
+        if math.isfinite(validity.max_depth_m):
+            z_hi = np.maximum(validity.max_depth_m - DEPTH_MARGIN_M,
+                              inner[:, 2] - END_RAMP * from_end)
+            opti.subject_to(x[2, :] <= ca.DM(z_hi).T)
+        if validity.seabed is not None:
+            seabed, _ = _seabed_interpolant(validity, self.lo, self.hi)
+            bed_ref = np.asarray(seabed(inner[:, :2].T)).ravel()
+            need = np.minimum(validity.min_altitude_m + ALTITUDE_MARGIN_M,
+                              bed_ref - inner[:, 2] + END_RAMP * from_end)
+            bed = seabed.map(self.n_free)(x[:2, :])
+            opti.subject_to(bed - x[2, :] >= ca.DM(need).T)
+
+    def keep_off_the_boxes(self, validity: Validity, limits: MotionLimits) -> None:
+        """Outside the super-ellipsoid of each obstacle near the corridor, at the points and
+        the middle of every segment, as the post-check sees them."""
+        ref, along = self.ref, self.along
+        both = np.vstack([self.inner, 0.5 * (ref[1:] + ref[:-1])])
+        for box in validity.boxes:
+            if box.distance(ref).min() > self.pad + 3.0 * limits.min_turn_radius_m:
+                continue
+            half = np.array([box.half_length_m, box.half_width_m,
+                             0.5 * (box.bottom_m - box.top_m)])
+            power = _box_power(float(half.max()))
+            centre = np.array([box.north_m, box.east_m, 0.5 * (box.top_m + box.bottom_m)])
+            q = ca.horzcat(self.x, 0.5 * (self.p[:, 1:] + self.p[:, :-1]))
+            both_from_end = np.concatenate([self.from_end,
+                                            np.minimum(along[:-1], along[-1] - along[1:])])
+            floor = np.minimum(3.0 ** (1.0 / power),
+                               _box_norm(both.T, np, box, centre, half, power)
+                               + END_RAMP * both_from_end / half.max())
+            self.opti.subject_to(_box_norm(q, ca, box, centre, half, power) >= ca.DM(floor).T)
+
+    def keep_in_the_area(self, validity: Validity) -> None:
+        """Inside a convex area's half-planes; a non-convex area is left to the post-check."""
+        if validity.area is None:
+            return
+        planes = _convex_halfplanes(validity.area)
+        if planes is not None:
+            normals, offsets = planes
+            inside = normals @ self.inner[:, :2].T + END_RAMP * self.from_end  # (edges, points)
+            floor = np.minimum(offsets[:, None] + AREA_MARGIN_M, inside)
+            self.opti.subject_to(ca.DM(normals) @ self.x[:2, :] >= ca.DM(floor))
+
+    def minimise(self, length: float) -> None:
+        """Length, normalised by the reference's; smoothness terms scaled so that turning at
+        the minimum radius, or swinging between full climb and full dive, costs about 1 per
+        point. The reference is the initial guess."""
+        count, d, ell, tan_g = self.count, self.d, self.ell, self.tan_g
+        h = length / count
+        j_length = ca.sum2(ca.sqrt(ell * ell + d[2, :] * d[2, :])) / length
+        j_turn = ca.sumsqr(self.turn) * (self.r / h) ** 2 / count
+        slope = d[2, :] / ell
+        j_pitch = ca.sumsqr(slope[1:] - slope[:-1]) / (2.0 * tan_g) ** 2 / count
+        self.opti.minimize(
+            OBJECTIVE_PER_POINT * count * (j_length + SMOOTH_WEIGHT * (j_turn + j_pitch)))
+        ref_d = np.diff(self.ref, axis=0)
+        self.opti.set_initial(self.x, self.ref[1:-1].T)
+        self.opti.set_initial(self.psi, self.ref_psi[None, :])
+        self.opti.set_initial(
+            ell, np.maximum(np.hypot(ref_d[:, 0], ref_d[:, 1]), MIN_SEGMENT_M)[None, :])
+
+
+def _box_norm(pts, lib, box, centre: np.ndarray, half: np.ndarray, power: int):
+    """||(along, across, up) / half||_p of points (3 x M) about a box, with numpy or CasADi."""
+    dn, de = pts[0, :] - centre[0], pts[1, :] - centre[1]
+    a = dn * box.cos_yaw + de * box.sin_yaw
+    b = -dn * box.sin_yaw + de * box.cos_yaw
+    c = pts[2, :] - centre[2]
+    total = (a / half[0]) ** power + (b / half[1]) ** power + (c / half[2]) ** power
+    return lib.power(total, 1.0 / power)
