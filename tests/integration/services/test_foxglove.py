@@ -102,90 +102,10 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
         assert "clientPublish" not in client.server_info["capabilities"]
         await client.subscribe(*LIVE)
 
-        # At once: the scene as it stands, without waiting for anything new to happen.
-        _, update = await client.first(sc.DETECTION, within_s=10)
-        assert any(cubes_of(update.message) == targets_of(r) for r in detections), (
-            update.message, detections)
-        assert cubes_of(update.message), "the box was found by the survey"
-        _, survey = await client.first(sc.SURVEY, within_s=10)
-        area = next(e for e in survey.message["entities"] if e["id"] == "survey:area")
-        assert [(p["x"], p["y"]) for p in area["lines"][0]["points"]] == [
-            tuple(map(float, c)) for c in ON_A_MAP["survey"]["area"]]
-        _, seabed = await client.first(sc.SEABED, within_s=10)
-        depths = [p["z"] for p in seabed.message["entities"][0]["triangles"][0]["points"]]
-        assert min(depths) > 25.0 and max(depths) < 35.0  # a 30 m seabed
-
-        # The vehicle where the navigation says, fix by fix (a pose and the plot of one fix
-        # share their log time; the plot carries the fix's mission time).
-        frame = LocalFrame.from_degrees(*ORIGIN)
-        checked = after = 0
-        while checked < 20:
-            after, plot = await client.first(sc.NAV_PLOT, after=after + 1, within_s=30)
-            t = round(plot.message["t_s"], 3)
-            same = {r.topic: r.message for r in client.received
-                    if r.log_time_ns == plot.log_time_ns}
-            if t not in seen or sc.POSE not in same or sc.FIX not in same:
-                continue  # the bridge sends the newest of each: this one's pose was newer
-            n = seen[t]
-            pos = same[sc.POSE]["pose"]["position"]
-            assert math.dist((pos["x"], pos["y"], pos["z"]),
-                             (n.north_m, n.east_m, n.depth_m)) <= 0.1
-            fix = same[sc.FIX]
-            back = frame.to_local(math.radians(fix["latitude"]), math.radians(fix["longitude"]))
-            assert math.dist(back, (n.north_m, n.east_m)) <= 0.1
-            assert fix["altitude"] == pytest.approx(-n.depth_m)
-            assert fix["heading"] == pytest.approx(n.heading_rad)
-            checked += 1
-        # What the 3D panel draws the vehicle by: its frame in `ned`, which sits in `map`.
-        tfs = client.on(sc.TF)
-        assert any(r.message["child_frame_id"] == "ned" and r.message["parent_frame_id"] == "map"
-                   for r in tfs)
-        plots = {r.log_time_ns: r.message["t_s"] for r in client.on(sc.NAV_PLOT)}
-        matched = 0
-        for r in tfs:
-            t = plots.get(r.log_time_ns)
-            if r.message["child_frame_id"] != "vehicle" or t is None or round(t, 3) not in seen:
-                continue
-            n, tr = seen[round(t, 3)], r.message["translation"]
-            assert r.message["parent_frame_id"] == "ned"
-            assert math.dist((tr["x"], tr["y"], tr["z"]), (n.north_m, n.east_m, n.depth_m)) <= 0.1
-            matched += 1
-        assert matched >= 10
-
-        # The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
-        # anything on the vehicle's keys: neither a setpoint nor a log record reaches a
-        # subscriber that hears the crew's own log record, sent beside them.
-        bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=cli.client_security(
-            "monitor", endpoint)), "auv1")
-        heard: list[Setpoint] = []
-        logs: list[LogRecord] = []
-        setpoints = crew.subscribe(SETPOINT, policy=Policy.LOSSLESS, capacity=10_000)
-        records = crew.subscribe(LOG, policy=Policy.LOSSLESS, capacity=10_000, service="check")
-
-        def record(who: str) -> LogRecord:
-            return LogRecord(service="check", vehicle="auv1", level="info", event=who,
-                             wall="2026-12-17T00:00:00Z")
-
-        listening = [asyncio.create_task(setpoints.feed(heard.append)),
-                     asyncio.create_task(records.feed(logs.append))]
-        try:
-            for _ in range(20):
-                bridge_bus.publisher(SETPOINT).put(Setpoint(
-                    t_s=1.0, heading_rad=0.0, depth_m=5.0, surge_mps=1.0, source="foxglove"))
-                bridge_bus.publisher(LOG, service="check").put(record("bridge"))
-                crew.publisher(LOG, service="check").put(record("crew"))
-                await asyncio.sleep(0.05)
-            for _ in range(100):  # until the crew's own records are all in
-                if sum(r.event == "crew" for r in logs) == 20:
-                    break
-                await asyncio.sleep(0.1)
-        finally:
-            for t in listening:
-                t.cancel()
-            await bridge_bus.close()
-        assert sum(r.event == "crew" for r in logs) == 20
-        assert not [r for r in logs if r.event == "bridge"]
-        assert not [s for s in heard if s.source == "foxglove"]
+        await check_the_scene_at_once(client, detections)
+        await check_the_vehicle_fix_by_fix(client, seen)
+        check_the_vehicle_frames(client, seen)
+        await check_the_bridge_puts_nothing(endpoint, crew)
 
         returncode = await asyncio.to_thread(run.wait, 240)
         assert returncode == 0, procs.log_of(run)
@@ -206,9 +126,110 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
         await watcher.close()
         await crew.close()
 
-    # -- the recording: the same scene, in Foxglove's own schemas ---------------------------
     final = MissionReport.model_validate_json(report_file.read_text())
     assert final.result == "completed"
+    check_the_recorded_scene(recording, final)
+    await check_the_recording_served_again(procs, recording, final)
+
+
+async def check_the_scene_at_once(client: FoxgloveClient,
+                                  detections: list[DetectionReport]) -> None:
+    """The scene as it stands, without waiting for anything new to happen."""
+    _, update = await client.first(sc.DETECTION, within_s=10)
+    assert any(cubes_of(update.message) == targets_of(r) for r in detections), (
+        update.message, detections)
+    assert cubes_of(update.message), "the box was found by the survey"
+    _, survey = await client.first(sc.SURVEY, within_s=10)
+    area = next(e for e in survey.message["entities"] if e["id"] == "survey:area")
+    assert [(p["x"], p["y"]) for p in area["lines"][0]["points"]] == [
+        tuple(map(float, c)) for c in ON_A_MAP["survey"]["area"]]
+    _, seabed = await client.first(sc.SEABED, within_s=10)
+    depths = [p["z"] for p in seabed.message["entities"][0]["triangles"][0]["points"]]
+    assert min(depths) > 25.0 and max(depths) < 35.0  # a 30 m seabed
+
+
+async def check_the_vehicle_fix_by_fix(client: FoxgloveClient,
+                                       seen: dict[float, NavState]) -> None:
+    """The vehicle where the navigation says, fix by fix (a pose and the plot of one fix
+    share their log time; the plot carries the fix's mission time)."""
+    frame = LocalFrame.from_degrees(*ORIGIN)
+    checked = after = 0
+    while checked < 20:
+        after, plot = await client.first(sc.NAV_PLOT, after=after + 1, within_s=30)
+        t = round(plot.message["t_s"], 3)
+        same = {r.topic: r.message for r in client.received
+                if r.log_time_ns == plot.log_time_ns}
+        if t not in seen or sc.POSE not in same or sc.FIX not in same:
+            continue  # the bridge sends the newest of each: this one's pose was newer
+        n = seen[t]
+        pos = same[sc.POSE]["pose"]["position"]
+        assert math.dist((pos["x"], pos["y"], pos["z"]),
+                         (n.north_m, n.east_m, n.depth_m)) <= 0.1
+        fix = same[sc.FIX]
+        back = frame.to_local(math.radians(fix["latitude"]), math.radians(fix["longitude"]))
+        assert math.dist(back, (n.north_m, n.east_m)) <= 0.1
+        assert fix["altitude"] == pytest.approx(-n.depth_m)
+        assert fix["heading"] == pytest.approx(n.heading_rad)
+        checked += 1
+
+
+def check_the_vehicle_frames(client: FoxgloveClient, seen: dict[float, NavState]) -> None:
+    """What the 3D panel draws the vehicle by: its frame in `ned`, which sits in `map`."""
+    tfs = client.on(sc.TF)
+    assert any(r.message["child_frame_id"] == "ned" and r.message["parent_frame_id"] == "map"
+               for r in tfs)
+    plots = {r.log_time_ns: r.message["t_s"] for r in client.on(sc.NAV_PLOT)}
+    matched = 0
+    for r in tfs:
+        t = plots.get(r.log_time_ns)
+        if r.message["child_frame_id"] != "vehicle" or t is None or round(t, 3) not in seen:
+            continue
+        n, tr = seen[round(t, 3)], r.message["translation"]
+        assert r.message["parent_frame_id"] == "ned"
+        assert math.dist((tr["x"], tr["y"], tr["z"]), (n.north_m, n.east_m, n.depth_m)) <= 0.1
+        matched += 1
+    assert matched >= 10
+
+
+async def check_the_bridge_puts_nothing(endpoint: str, crew: Bus) -> None:
+    """The bridge's identity (the monitor's, which `auv foxglove` joins with) cannot put
+    anything on the vehicle's keys: neither a setpoint nor a log record reaches a subscriber
+    that hears the crew's own log record, sent beside them."""
+    bridge_bus = await Bus.open(BusConfig(connect=(endpoint,), extra=cli.client_security(
+        "monitor", endpoint)), "auv1")
+    heard: list[Setpoint] = []
+    logs: list[LogRecord] = []
+    setpoints = crew.subscribe(SETPOINT, policy=Policy.LOSSLESS, capacity=10_000)
+    records = crew.subscribe(LOG, policy=Policy.LOSSLESS, capacity=10_000, service="check")
+
+    def record(who: str) -> LogRecord:
+        return LogRecord(service="check", vehicle="auv1", level="info", event=who,
+                         wall="2026-12-17T00:00:00Z")
+
+    listening = [asyncio.create_task(setpoints.feed(heard.append)),
+                 asyncio.create_task(records.feed(logs.append))]
+    try:
+        for _ in range(20):
+            bridge_bus.publisher(SETPOINT).put(Setpoint(
+                t_s=1.0, heading_rad=0.0, depth_m=5.0, surge_mps=1.0, source="foxglove"))
+            bridge_bus.publisher(LOG, service="check").put(record("bridge"))
+            crew.publisher(LOG, service="check").put(record("crew"))
+            await asyncio.sleep(0.05)
+        for _ in range(100):  # until the crew's own records are all in
+            if sum(r.event == "crew" for r in logs) == 20:
+                break
+            await asyncio.sleep(0.1)
+    finally:
+        for t in listening:
+            t.cancel()
+        await bridge_bus.close()
+    assert sum(r.event == "crew" for r in logs) == 20
+    assert not [r for r in logs if r.event == "bridge"]
+    assert not [s for s in heard if s.source == "foxglove"]
+
+
+def check_the_recorded_scene(recording: Path, final: MissionReport) -> None:
+    """The recording holds the same scene, each message in Foxglove's own schemas."""
     counts: dict[str, int] = {}
     last_detection = None
     with recording.open("rb") as f:
@@ -225,8 +246,11 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
     assert set(counts) == set(sc.CHANNELS)
     assert cubes_of(last_detection) == {t.id: tuple(t.center) for t in final.targets}
 
-    # -- the recording served again: once it has all been sent, a client that comes then
-    # sees how the mission ended --------------------------------------------------------
+
+async def check_the_recording_served_again(procs: Processes, recording: Path,
+                                           final: MissionReport) -> None:
+    """Once the recording has all been sent, a client that comes then sees how the mission
+    ended; SIGTERM ends the replay and its bridge."""
     port = free_port()
     replay = procs.start("replay", str(recording), "--speed", "20", "--listen",
                          f"tcp/127.0.0.1:{free_port()}", "--foxglove", str(port), name="replay")
@@ -250,8 +274,7 @@ async def test_foxglove_shows_the_live_mission_and_its_recording(tmp_path: Path,
     finally:
         reader.cancel()
         await again.close()
-    # SIGTERM, as a service manager stops it: it ends, and its bridge with it.
-    replay.send_signal(signal.SIGTERM)
+    replay.send_signal(signal.SIGTERM)  # as a service manager stops it
     assert replay.wait(30) == 0
     with pytest.raises(OSError):
         socket.create_connection(("127.0.0.1", port), timeout=5).close()

@@ -61,48 +61,12 @@ async def test_the_detector_finds_the_target_and_the_skipped_lane(procs, endpoin
     start_frontseat(procs, endpoint, SCENARIO, speed=50, wait_for=("detector",))
 
     # While the survey runs, garbage and malformed pings join the real ones.
-    first = await pings.next(timeout_s=60)
-    key = MULTIBEAM.key("t1")
-    good = json.loads(encode(first))
-    bad_shape = dict(good, soundings={"dtype": "<f4", "shape": [2, 2],
-                                      "data": "AAAAAAAAAAAAAAAAAAAAAA=="})
-    nan = dict(good, soundings=[[1.0, 2.0, float("nan")]])
-    far = MultibeamPing(**{**first.model_dump(), "soundings": np.array([[5000, 0, 30]],
-                                                                        dtype=np.float32)})
-    client.session.put(key, b"not a ping")
-    client.session.put(key, json.dumps(bad_shape).encode(), encoding=encoding_of(MultibeamPing))
-    client.session.put(key, json.dumps(nan, allow_nan=True).encode())
-    client.publisher(MULTIBEAM).put(far)  # well-formed, but 5 km from the vehicle
-
+    key = send_bad_pings(client, await pings.next(timeout_s=60))
     report: DetectionReport = await reports.next(timeout_s=120)
     model = await bathymetry.next(timeout_s=10)
-
-    # The target: centre within 1 m, top within 0.3 m, box within 20%.
     world = World(SCENARIO)
-    truth = SCENARIO.targets[0]
-    assert len(report.targets) == 1
-    t = report.targets[0]
-    assert math.dist(t.center_m, truth.center) < 1.0
-    assert t.top_depth_m == pytest.approx(float(world.seabed_depth(*truth.center)) - 2.0,
-                                          abs=0.3)
-    assert t.size_m[0] == pytest.approx(12.0, rel=0.2)
-    assert t.size_m[1] == pytest.approx(5.0, rel=0.2)
-    yaw_deg = math.degrees(t.yaw_rad) % 180
-    assert min(abs(yaw_deg - 35.0), 180 - abs(yaw_deg - 35.0)) < 10.0
-
-    # The skipped lane: lanes at east 40 and 200 (lane 1 at 120 left out); each swath reaches
-    # 2 * altitude * tan(60) / 2 to either side, so east 40 + w/2 .. 200 - w/2 is bare.
-    half = (32.0 - 8.0) * math.tan(math.radians(60.0))  # at the shallow (south) end
-    assert len(report.gaps) == 1
-    gap = report.gaps[0]
-    poly = np.asarray(gap.polygon_m)
-    probe_n = np.linspace(20, 180, 9)
-    inside_band = contains(poly, probe_n, np.full(9, 120.0))
-    assert inside_band.all()
-    assert not contains(poly, probe_n, np.full(9, 40.0 + half - 10.0)).any()
-    assert not contains(poly, probe_n, np.full(9, 200.0 - half + 10.0)).any()
-    assert gap.area_m2 == pytest.approx(200 * (160 - 2 * half), rel=0.25)
-
+    check_the_target(report, world)
+    check_the_skipped_lane(report)
     # The seabed model: within a few centimetres of the truth where there were soundings.
     n, e = np.meshgrid(np.linspace(10, 190, 10), np.linspace(5, 60, 6))
     err = model.depth_at(n, e) - world.seabed.depth_at(n, e)
@@ -121,17 +85,64 @@ async def test_the_detector_finds_the_target_and_the_skipped_lane(procs, endpoin
 
     # Asked again after a pass, it detects over the soundings since: the same target, the
     # same id, nothing new; the answer is also published.
+    t = report.targets[0]
     assert report.seq == 0 and report.during == "survey" and report.new_ids == [t.id]
     again = await client.query(DETECT, DetectRequest(t_s=1.0, during="fill", label="fill:0"),
                                timeout_s=30)
     assert again.seq == 1 and again.during == "fill" and again.new_ids == []
     assert again.soundings >= report.soundings  # the vehicle pings on, outside the area here
     assert [x.id for x in again.targets] == [t.id]
-    assert math.dist(again.targets[0].center_m, truth.center) < 1.0
+    assert math.dist(again.targets[0].center_m, SCENARIO.targets[0].center) < 1.0
     assert again.targets[0].found_in == "survey"
     assert again.targets[0].found_t_s == pytest.approx(report.t_s)
     published = await reports.next(timeout_s=10)
     assert published.seq == 1
+
+
+def send_bad_pings(client: Bus, first: MultibeamPing) -> str:
+    """Garbage, a malformed ping, one with a NaN and one 5 km from the vehicle, on the key
+    the real pings come on (returned)."""
+    key = MULTIBEAM.key("t1")
+    good = json.loads(encode(first))
+    bad_shape = dict(good, soundings={"dtype": "<f4", "shape": [2, 2],
+                                      "data": "AAAAAAAAAAAAAAAAAAAAAA=="})
+    nan = dict(good, soundings=[[1.0, 2.0, float("nan")]])
+    far = MultibeamPing(**{**first.model_dump(), "soundings": np.array([[5000, 0, 30]],
+                                                                        dtype=np.float32)})
+    client.session.put(key, b"not a ping")
+    client.session.put(key, json.dumps(bad_shape).encode(), encoding=encoding_of(MultibeamPing))
+    client.session.put(key, json.dumps(nan, allow_nan=True).encode())
+    client.publisher(MULTIBEAM).put(far)  # well-formed, but 5 km from the vehicle
+    return key
+
+
+def check_the_target(report: DetectionReport, world: World) -> None:
+    """One target: centre within 1 m, top within 0.3 m, box within 20%."""
+    truth = SCENARIO.targets[0]
+    assert len(report.targets) == 1
+    t = report.targets[0]
+    assert math.dist(t.center_m, truth.center) < 1.0
+    assert t.top_depth_m == pytest.approx(float(world.seabed_depth(*truth.center)) - 2.0,
+                                          abs=0.3)
+    assert t.size_m[0] == pytest.approx(12.0, rel=0.2)
+    assert t.size_m[1] == pytest.approx(5.0, rel=0.2)
+    yaw_deg = math.degrees(t.yaw_rad) % 180
+    assert min(abs(yaw_deg - 35.0), 180 - abs(yaw_deg - 35.0)) < 10.0
+
+
+def check_the_skipped_lane(report: DetectionReport) -> None:
+    """Lanes at east 40 and 200 (lane 1 at 120 left out); each swath reaches
+    2 * altitude * tan(60) / 2 to either side, so east 40 + w/2 .. 200 - w/2 is bare."""
+    half = (32.0 - 8.0) * math.tan(math.radians(60.0))  # at the shallow (south) end
+    assert len(report.gaps) == 1
+    gap = report.gaps[0]
+    poly = np.asarray(gap.polygon_m)
+    probe_n = np.linspace(20, 180, 9)
+    inside_band = contains(poly, probe_n, np.full(9, 120.0))
+    assert inside_band.all()
+    assert not contains(poly, probe_n, np.full(9, 40.0 + half - 10.0)).any()
+    assert not contains(poly, probe_n, np.full(9, 200.0 - half + 10.0)).any()
+    assert gap.area_m2 == pytest.approx(200 * (160 - 2 * half), rel=0.25)
 
 
 async def test_a_burst_of_pings_after_the_survey_end_does_not_stall_the_detector(
