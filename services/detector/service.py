@@ -7,12 +7,15 @@ backseat's passes, and the mission handler asks it (the DETECT query) to detect 
 each subarea is flown: the updated report keeps the targets' ids and says which are new, and
 when and in what each target was first found. The latest report and the bathymetry model are
 retained on the bus for services that start later.
+
+The compute lease: the runtime holds it for a DETECT query and for every worker job but the
+running refits during the survey (background: the survey does not wait for them); the
+detector holds it itself from the survey's end to its report (the wait for the last pings).
 """
 
 from __future__ import annotations
 
 import asyncio
-import math
 import time
 from typing import Any
 
@@ -22,20 +25,19 @@ from pydantic import Field
 from runtime.bus import Subscription
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
-from runtime.workers import WorkerPool
 from schemas.base import Model
-from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
+from schemas.detection import DetectionReport, DetectRequest
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
 from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
-from services.detector.detection import Detection, DetectResult
+from services.detector.detection import Detection, Findings
 from services.detector.soundings import PingBuffer
 from services.detector.spool import Replay, Spool
 
 BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
-BATCH_POLL_S = 0.05
+BATCH_POLL_WALL_S = 0.05
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
 
 _detection: Detection | None = None  # the worker process's own, for the whole mission
@@ -54,7 +56,7 @@ def _start(spec: MissionSpec, seed: int) -> None:
                            ping_spacing=spec.vehicle.speed / spec.multibeam.rate, seed=seed)
 
 
-def _feed(soundings: np.ndarray, report: bool) -> DetectResult | None:
+def _feed(soundings: np.ndarray, report: bool) -> Findings | None:
     """In the worker: keep the soundings and refit; the full result when asked for one."""
     assert _detection is not None, "the worker was not started"
     _detection.add(soundings)
@@ -118,8 +120,7 @@ class Detector(Service):
         pings = self.ctx.subscribe(MULTIBEAM)
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
         queries = self.ctx.queryable(DETECT)
-        async with WorkerPool(1, warm_up=_warm_up,
-                              name=self.ctx.name) as pool:
+        async with self.ctx.worker_pool(1, warm_up=_warm_up) as pool:
             self.pool = pool
             await pool.warmed()
             await pool.run(_start, spec, self.params.seed)
@@ -170,19 +171,19 @@ class Detector(Service):
         def joined(batches: list[np.ndarray]) -> np.ndarray:
             return np.concatenate(batches) if batches else np.zeros((0, 3), np.float32)
 
-        with self.ctx.computing("detect"):
-            await self.pool.run(_replay, joined(reported), ids, joined(since))
+        await self.pool.run(_replay, joined(reported), ids, joined(since))
         self.log.info("spool_resumed", pings=replay.pings, soundings=replay.soundings,
                       updates=len(reported) + len(since), reports=self.reports,
                       surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
                       took_s=round(time.perf_counter() - started, 3))
 
-    async def _fed(self, up_to_seq: int | None, report: bool) -> DetectResult | None:
-        """One update of the worker's detection, spooled first (a restart makes it again)."""
+    async def _fed(self, up_to_seq: int | None, report: bool) -> Findings | None:
+        """One update of the worker's detection, spooled first (a restart makes it again). A
+        report is waited for; an update without one is background work."""
         batch = self.buffer.take(up_to_seq)
         if self.spool is not None:
             self.spool.feed(up_to_seq, report)
-        return await self.pool.run(_feed, batch, report)
+        return await self.pool.run(_feed, batch, report, background=not report)
 
     def _on_ping(self, ping: MultibeamPing) -> None:
         taken = self.buffer.add(ping)
@@ -220,7 +221,7 @@ class Detector(Service):
         pings come fast; always sleeps at least once."""
         started = time.monotonic()
         while True:
-            await asyncio.sleep(BATCH_POLL_S)
+            await asyncio.sleep(BATCH_POLL_WALL_S)
             if (self.buffer.waiting_soundings >= BATCH_SOUNDINGS
                     or time.monotonic() - started >= BATCH_WALL_S):
                 return
@@ -260,8 +261,7 @@ class Detector(Service):
 
     async def _on_query(self, request: DetectRequest) -> DetectionReport:
         await self.surveyed.wait()
-        with self.ctx.computing("detect"):
-            return await self._report(request.during, None, time.perf_counter(), request.label)
+        return await self._report(request.during, None, time.perf_counter(), request.label)
 
     async def _report(self, during: str, up_to_seq: int | None, since: float,
                       label: str = "") -> DetectionReport:
@@ -296,22 +296,22 @@ class Detector(Service):
         return report
 
 
-def to_message(result: DetectResult, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
+def to_message(result: Findings, t_s: float, cell_m: float, detect_s: float, seq: int = 0,
                during: str = "survey", found: dict[int, tuple[float, str]] | None = None,
                new_ids: list[int] | None = None) -> DetectionReport:
     """The bus message of a result; `found`: when and in what each target id first came (of
     the ids merged into others, only those a report has told are news)."""
     found = found or {}
+
+    def first(target_id: int) -> dict:
+        t_first, during_first = found.get(target_id, (t_s, during))
+        return {"found_t_s": t_first, "found_in": during_first}
+
     return DetectionReport(
         t_s=t_s, seq=seq, during=during,
         new_ids=list(result.new_ids if new_ids is None else new_ids),
         merged={k: v for k, v in result.merged.items() if k in found},
         soundings=result.soundings, cell_m=cell_m, detect_s=detect_s,
-        targets=[DetectedTarget(id=t.id, center_m=t.center, size_m=t.size,
-                                yaw_rad=math.radians(t.yaw), top_depth_m=t.top_depth,
-                                points=t.points, found_t_s=found.get(t.id, (t_s, during))[0],
-                                found_in=found.get(t.id, (t_s, during))[1])
-                 for t in result.targets],
-        gaps=[CoverageGap(id=g.id, polygon_m=g.polygon, area_m2=g.area, cells=cells)
-              for g, cells in zip(result.gaps, result.gap_cells, strict=True)],
+        targets=[t.model_copy(update=first(t.id)) for t in result.targets],
+        gaps=result.gaps,
     )
