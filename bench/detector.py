@@ -38,9 +38,9 @@ from sim_frontseat.clouds import (  # noqa: E402
     BoxTarget,
     CylinderTarget,
     Hill,
-    Rect,
+    Lawnmower,
+    RectHole,
     Seabed,
-    Survey,
     survey,
 )
 
@@ -49,7 +49,7 @@ CELL = 5.0
 
 
 def make_cloud(seed: int):
-    plan = Survey(n0=0.0, n1=410.0, e0=0.0, e1=490.0, lanes_e=tuple(range(0, 491, 70)),
+    plan = Lawnmower(n0=0.0, n1=410.0, e0=0.0, e1=490.0, lanes_e=tuple(range(0, 491, 70)),
                   skip_lanes=(3,), depth_m=10.0, beams=256, rate_hz=2.0, noise_m=0.05)
     bed = Seabed(depth=45.0, slope=(0.005, -0.003), roughness=0.0, hills=[
         Hill(center=(150.0, 250.0), height=5.0, sigma=40.0),
@@ -59,7 +59,7 @@ def make_cloud(seed: int):
         BoxTarget(kind="box", center=(120.0, 180.0), size=(14.0, 12.0, 3.0), yaw=30.0),
         CylinderTarget(kind="cylinder", center=(60.0, 40.0), radius=1.0, height=2.0),
     ]
-    cloud = survey(plan, bed, targets, holes=[Rect(250.0, 380.0, 300.0, 420.0)], spikes=1e-4,
+    cloud = survey(plan, bed, targets, holes=[RectHole(250.0, 380.0, 300.0, 420.0)], spikes=1e-4,
                    seed=seed)
     if len(cloud.soundings) < N:
         raise SystemExit(f"the survey made only {len(cloud.soundings)} soundings")

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from schemas.frontseat import Mode
 from schemas.scenario import Scenario
-from sim_frontseat.protocol.modes import FrontseatProtocol, Request
+from sim_frontseat.protocol.modes import ControlRequest, FrontseatProtocol
 
 FOLLOWING = frozenset({"GOTO", "LOITER", "HOVER", "ELEVATOR"})  # DUNE steers to a Reference
 # A request for control whose maneuver DUNE has not begun by then was refused (a plan that
@@ -106,7 +106,7 @@ class DuneModes:
     def request_control(self, t: float, reason: str = "") -> bool:
         """True: start FollowReference again (in LOITER). In HANDOVER there is nothing to do,
         and a request already armed has its maneuver on the way."""
-        if self.protocol.request_control(t, reason) is not Request.ARMED:
+        if self.protocol.request_control(t, reason) is not ControlRequest.ARMED:
             return False
         self.refused = ""
         return True

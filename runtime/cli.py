@@ -20,8 +20,8 @@ from runtime import commands, plugins, security
 from runtime import log as logging_setup
 from runtime.bus import BusConfig
 from runtime.commands import (
-    Command,
     CommandError,
+    Subcommand,
     client_bus,
     client_security,
     fail,
@@ -362,20 +362,20 @@ def cmd_schemas(args: argparse.Namespace) -> int:
 
 
 # The framework's own, in the order `auv --help` lists them after the installed ones.
-FRAMEWORK: dict[str, Command] = {
-    "service": Command("run one service in the foreground", _service_arguments, cmd_service),
-    "launch": Command("start what a launch file names, supervised, until Ctrl-C",
+FRAMEWORK: dict[str, Subcommand] = {
+    "service": Subcommand("run one service in the foreground", _service_arguments, cmd_service),
+    "launch": Subcommand("start what a launch file names, supervised, until Ctrl-C",
                       _launch_arguments, cmd_launch),
-    "monitor": Command("attach to a running vehicle over Zenoh, read-only, and show it live",
+    "monitor": Subcommand("attach to a running vehicle over Zenoh, read-only, and show it live",
                        _monitor_arguments, cmd_monitor),
-    "foxglove": Command("serve the vehicle, read-only, to Foxglove or Lichtblick over the "
+    "foxglove": Subcommand("serve the vehicle, read-only, to Foxglove or Lichtblick over the "
                         "Foxglove WebSocket protocol", _foxglove_arguments, cmd_foxglove),
-    "record": Command("every message on the vehicle's topics into MCAP", _record_arguments,
+    "record": Subcommand("every message on the vehicle's topics into MCAP", _record_arguments,
                       cmd_record),
-    "replay": Command("publish a recording again", _replay_arguments, cmd_replay),
-    "topics": Command("list the topics, echo one, or measure its rate", _topics_arguments,
+    "replay": Subcommand("publish a recording again", _replay_arguments, cmd_replay),
+    "topics": Subcommand("list the topics, echo one, or measure its rate", _topics_arguments,
                       cmd_topics),
-    "schemas": Command("write a JSON Schema file per message and file model",
+    "schemas": Subcommand("write a JSON Schema file per message and file model",
                        _schemas_arguments, cmd_schemas),
 }
 

@@ -1,5 +1,5 @@
 """What every `auv` command is made of, the framework's own and those an installed package
-adds (`auv.commands` entry points, as services are found by `auv.services`): a Command,
+adds (`auv.commands` entry points, as services are found by `auv.services`): a Subcommand,
 the one-line refusal, the argument types and client settings commands share, and the one
 path by which a command runs a service in the foreground.
 """
@@ -42,7 +42,7 @@ class CommandError(Exception):
 
 
 @dataclass(frozen=True)
-class Command:
+class Subcommand:
     """One `auv` subcommand: what an `auv.commands` entry point names (the entry point's
     name is the command's)."""
 
@@ -51,11 +51,11 @@ class Command:
     run: Callable[[argparse.Namespace], int]  # the exit status; CommandError for bad input
 
 
-def installed(reserved: set[str]) -> dict[str, Command]:
+def installed(reserved: set[str]) -> dict[str, Subcommand]:
     """The commands installed packages add, by name; none may take a name in `reserved`
     (the framework's own). One that cannot be loaded is left out with a line on stderr,
     so that a broken package does not take every other command with it."""
-    found: dict[str, Command] = {}
+    found: dict[str, Subcommand] = {}
     for ep in entry_points(group=GROUP):
         if ep.name in reserved or ep.name in found:
             print(f"auv: command {ep.name} ({ep.value}) left out: the name is taken",
@@ -66,8 +66,8 @@ def installed(reserved: set[str]) -> dict[str, Command]:
         except ImportError as exc:
             print(f"auv: command {ep.name} ({ep.value}) left out: {exc}", file=sys.stderr)
             continue
-        if not isinstance(command, Command):
-            print(f"auv: command {ep.name} ({ep.value}) left out: not a Command",
+        if not isinstance(command, Subcommand):
+            print(f"auv: command {ep.name} ({ep.value}) left out: not a Subcommand",
                   file=sys.stderr)
             continue
         found[ep.name] = command

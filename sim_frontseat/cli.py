@@ -9,7 +9,7 @@ import argparse
 from typing import TYPE_CHECKING
 
 from runtime import log as logging_setup
-from runtime.commands import Command, CommandError, open_router_problem, serve_service, speed_arg
+from runtime.commands import CommandError, Subcommand, open_router_problem, serve_service, speed_arg
 from schemas.launch import DEFAULT_ENDPOINT
 
 if TYPE_CHECKING:
@@ -53,7 +53,7 @@ def cmd_frontseat(args: argparse.Namespace) -> int:
                          name="frontseat", clock="wall", log_level=args.log_level)
 
 
-COMMAND = Command("run the simulated frontseat until it is back on the surface", _arguments,
+COMMAND = Subcommand("run the simulated frontseat until it is back on the surface", _arguments,
                   cmd_frontseat)
 
 

@@ -24,16 +24,16 @@ __all__ = [
     "Disc",
     "Hill",
     "LShape",
-    "Rect",
+    "Lawnmower",
+    "RectHole",
     "Seabed",
-    "Survey",
     "TruthTarget",
     "survey",
 ]
 
 
 @dataclass(frozen=True)
-class Rect:
+class RectHole:
     """A hole [n0, n1] x [e0, e1], m."""
 
     n0: float
@@ -49,8 +49,8 @@ class Rect:
 class LShape:
     """An L: two rectangles sharing a corner block."""
 
-    a: Rect
-    b: Rect
+    a: RectHole
+    b: RectHole
 
     def contains(self, n: np.ndarray, e: np.ndarray) -> np.ndarray:
         return self.a.contains(n, e) | self.b.contains(n, e)
@@ -67,7 +67,7 @@ class Disc:
 
 
 @dataclass(frozen=True)
-class Survey:
+class Lawnmower:
     """A lawnmower over the rectangle [n0, n1] x [e0, e1], lanes along north."""
 
     n0: float = 0.0
@@ -254,7 +254,7 @@ def _place(seabed: Seabed, tgt: BoxTarget | CylinderTarget) -> tuple[TruthTarget
     return truth, _Placed(tgt, ground, grad, -height, bury)
 
 
-def _lane_rays(plan: Survey, k: int, lane_e: float, north: np.ndarray,
+def _lane_rays(plan: Lawnmower, k: int, lane_e: float, north: np.ndarray,
                theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Lane k's pings, beam by beam: the norths flown (in flight order), each ray's origin and
     its direction (a fan across track, down)."""
@@ -270,7 +270,7 @@ def _lane_rays(plan: Survey, k: int, lane_e: float, north: np.ndarray,
     return pn, o, d
 
 
-def _footprint(plan: Survey, pn: np.ndarray, o: np.ndarray, d: np.ndarray,
+def _footprint(plan: Lawnmower, pn: np.ndarray, o: np.ndarray, d: np.ndarray,
                t_bed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The swath's footprint on the bare seabed, for the coverage truth: (north, lowest east,
     highest east) of each ping, by north."""
@@ -282,7 +282,7 @@ def _footprint(plan: Survey, pn: np.ndarray, o: np.ndarray, d: np.ndarray,
     return pn[srt], lo[srt], hi[srt]
 
 
-def _soundings(plan: Survey, placed: list[tuple[TruthTarget, _Placed]], o: np.ndarray,
+def _soundings(plan: Lawnmower, placed: list[tuple[TruthTarget, _Placed]], o: np.ndarray,
                d: np.ndarray, t_bed: np.ndarray, spikes: float,
                rng: np.random.Generator) -> np.ndarray:
     """Each ray's first echo, the seabed's or a target's, in range and blurred by noise; a
@@ -304,7 +304,7 @@ def _soundings(plan: Survey, placed: list[tuple[TruthTarget, _Placed]], o: np.nd
     return o + t[:, None] * d
 
 
-def _strays(plan: Survey, seabed: Seabed, placed: list[tuple[TruthTarget, _Placed]],
+def _strays(plan: Lawnmower, seabed: Seabed, placed: list[tuple[TruthTarget, _Placed]],
             strays: int, rng: np.random.Generator) -> list[np.ndarray]:
     """Small groups (2 or 3) of false echoes 0.6 to 3 m above the seabed, 3 m clear of the
     targets."""
@@ -325,7 +325,7 @@ def _strays(plan: Survey, seabed: Seabed, placed: list[tuple[TruthTarget, _Place
 
 
 def survey(
-    plan: Survey,
+    plan: Lawnmower,
     seabed: Seabed,
     targets: Sequence[BoxTarget | CylinderTarget] = (),
     holes: Sequence = (),

@@ -14,7 +14,7 @@ from schemas.frontseat import Mode
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
 from sim_frontseat.guidance import circle_heading, leg_heading
-from sim_frontseat.protocol.envelope import Command, Envelope, Seabed
+from sim_frontseat.protocol.envelope import Command, Envelope, SeabedBelow
 from sim_frontseat.protocol.modes import FrontseatProtocol
 from sim_frontseat.protocol.survey import Leg
 from sim_frontseat.vehicle import VehicleState
@@ -24,7 +24,7 @@ from sim_frontseat.vehicle import VehicleState
 class Frontseat:
     scenario: Scenario
     legs: list[Leg]
-    seabed: Seabed
+    seabed: SeabedBelow
     protocol: FrontseatProtocol = field(init=False)
     leg: int = 0
     setpoint: Command | None = None

@@ -23,7 +23,7 @@ STEP_MISSION_S = 0.1  # 10 Hz: the navigation rate
 
 
 @dataclass
-class Step:
+class SimStep:
     nav: NavState
     ping: MultibeamPing | None = None
     events: list[FrontseatEvent] = field(default_factory=list)
@@ -69,7 +69,7 @@ class Simulation:
             surge_mps=s.surge_mps, depth_rate_mps=s.depth_rate_mps, yaw_rate_rps=s.yaw_rate_rps,
         )
 
-    def step(self, ping: bool = True) -> Step:
+    def step(self, ping: bool = True) -> SimStep:
         """Advance one `dt`. A ping due now is cast here, or with `ping=False` left to
         `sound()`: the navigation can then go out first, and the backseat answer it while the
         rays are cast."""
@@ -77,7 +77,7 @@ class Simulation:
         cmd = self.frontseat.control(t, self.vehicle.state)
         self.vehicle.step(cmd, self.dt_s)
         self.steps += 1
-        out = Step(nav=self.nav(), events=self.frontseat.protocol.take_events())
+        out = SimStep(nav=self.nav(), events=self.frontseat.protocol.take_events())
         running = self.mode not in (Mode.SURFACE, Mode.ENDED)
         if self.payload.due(self.t, self.vehicle.state.depth_m, running):
             out.ping_due = True
@@ -89,6 +89,6 @@ class Simulation:
         return out
 
     def sound(self) -> MultibeamPing:
-        """The ping of the step just taken (`Step.ping_due`), from where the vehicle is."""
+        """The ping of the step just taken (`SimStep.ping_due`), from where the vehicle is."""
         s = self.vehicle.state
         return self.payload.sound(self.t, s.north_m, s.east_m, s.depth_m, s.heading_rad)

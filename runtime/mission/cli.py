@@ -16,7 +16,7 @@ from typing import Protocol
 
 from runtime import log as logging_setup
 from runtime import security
-from runtime.commands import Command, fail, speed_arg, tls_files
+from runtime.commands import Subcommand, fail, speed_arg, tls_files
 from runtime.mission.paths import DEFAULT_LAUNCH, DEFAULT_SCENARIO, find
 from schemas.files import FileError
 from schemas.launch import DEFAULT_ENDPOINT
@@ -25,7 +25,7 @@ FRONTSEATS = "auv.frontseats"
 DEFAULT_FRONTSEAT = "sim"
 
 
-class Frontseat(Protocol):
+class FrontseatChoice(Protocol):
     """What an `auv.frontseats` entry point names: one choice of `auv run --frontseat`."""
 
     help: str  # a few words for `auv run --help`
@@ -40,7 +40,7 @@ class Frontseat(Protocol):
 
 
 @functools.cache
-def frontseats() -> dict[str, Frontseat]:
+def frontseats() -> dict[str, FrontseatChoice]:
     """The installed frontseats by name, the default first."""
     found = {ep.name: ep for ep in entry_points(group=FRONTSEATS)}
     return {name: found[name].load()
@@ -126,4 +126,4 @@ def _read_files(scenario_file: Path, launch_file: Path) -> None:
     service_classes(load_yaml(LaunchFile, find(launch_file)))
 
 
-COMMAND = Command("fly a whole simulated mission and report on it", _arguments, cmd_run)
+COMMAND = Subcommand("fly a whole simulated mission and report on it", _arguments, cmd_run)

@@ -42,7 +42,7 @@ class TargetBox:
 
 
 @dataclass(frozen=True)
-class Rect:
+class OrientedRect:
     """An oriented rectangle: centre, unit axes u and v (v = u turned 90 deg), half sides."""
 
     centre: np.ndarray  # [n, e]
@@ -52,7 +52,7 @@ class Rect:
     half_v: float
 
 
-def min_area_rect(ne: np.ndarray) -> Rect:
+def min_area_rect(ne: np.ndarray) -> OrientedRect:
     """Minimum-area rectangle around points (K, 2) of [north, east]; for points in a line, the
     segment they span (zero width), and for one point, that point."""
     pts = np.asarray(ne, dtype=np.float64)
@@ -67,19 +67,19 @@ def min_area_rect(ne: np.ndarray) -> Rect:
     box = shapely.oriented_envelope(shapely.multipoints(rel))
     corners = shapely.get_coordinates(box)
     if len(corners) < 2:
-        return Rect(mean + corners[0], np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, 0.0)
+        return OrientedRect(mean + corners[0], np.array([1.0, 0.0]), np.array([0.0, 1.0]), 0.0, 0.0)
     side = corners[1] - corners[0]
     length = float(np.linalg.norm(side))
     u = side / length
     v = np.array([-u[1], u[0]])
     if len(corners) < 5:  # the segment
-        return Rect(mean + 0.5 * (corners[0] + corners[1]), u, v, 0.5 * length, 0.0)
+        return OrientedRect(mean + 0.5 * (corners[0] + corners[1]), u, v, 0.5 * length, 0.0)
     # The ring's first three corners: its centre is halfway along the diagonal.
-    return Rect(mean + 0.5 * (corners[0] + corners[2]), u, v, 0.5 * length,
+    return OrientedRect(mean + 0.5 * (corners[0] + corners[2]), u, v, 0.5 * length,
                 0.5 * float(np.linalg.norm(corners[2] - corners[1])))
 
 
-def sampling_steps(ne: np.ndarray, rect: Rect, neighbours: int = 12) -> tuple[float, float]:
+def sampling_steps(ne: np.ndarray, rect: OrientedRect, neighbours: int = 12) -> tuple[float, float]:
     """How far apart a target's soundings fall along its rectangle's axes u and v, in m.
 
     For each sounding, the nearest of its neighbours lying within 45 deg of the axis (either
@@ -103,8 +103,8 @@ def sampling_steps(ne: np.ndarray, rect: Rect, neighbours: int = 12) -> tuple[fl
     return steps[0], steps[1]
 
 
-def grow_to_seabed(rect: Rect, lower_ne: np.ndarray, reach_m: float,
-                   step_u_m: float = np.inf, step_v_m: float = np.inf) -> Rect:
+def grow_to_seabed(rect: OrientedRect, lower_ne: np.ndarray, reach_m: float,
+                   step_u_m: float = np.inf, step_v_m: float = np.inf) -> OrientedRect:
     """Move each side of a cluster's rectangle halfway to where the target's edge may lie.
 
     The hull of a target's soundings falls short of its outline by up to one sounding spacing
@@ -132,11 +132,11 @@ def grow_to_seabed(rect: Rect, lower_ne: np.ndarray, reach_m: float,
         grow.append(0.5 * min(float(d[facing].min()), step) if facing.any() else 0.0)
     up, um, vp, vm = grow
     centre = rect.centre + 0.5 * (up - um) * rect.u + 0.5 * (vp - vm) * rect.v
-    return Rect(centre, rect.u, rect.v, rect.half_u + 0.5 * (up + um),
+    return OrientedRect(centre, rect.u, rect.v, rect.half_u + 0.5 * (up + um),
                 rect.half_v + 0.5 * (vp + vm))
 
 
-def rect_size_yaw(rect: Rect) -> tuple[float, float, float]:
+def rect_size_yaw(rect: OrientedRect) -> tuple[float, float, float]:
     """(length, width, yaw_rad): length >= width, yaw the heading of the length axis in [0, pi)."""
     a, b = 2 * rect.half_u, 2 * rect.half_v
     axis = rect.u if a >= b else rect.v

@@ -27,7 +27,7 @@ NAV_STALE_MISSION_S = 2.0  # no setpoint from a navigation fix older than this
 
 
 @dataclass(frozen=True)
-class Step:
+class GuidanceStep:
     """What one guidance step says: a setpoint, progress, either, both or neither."""
 
     setpoint: Setpoint | None
@@ -63,7 +63,7 @@ class PathQueue:
         self._next_progress_s = 0.0
 
     def step(self, t_s: float, nav: NavState | None, source: str,
-             in_control: bool | None = None, surge_mps: float | None = None) -> Step:
+             in_control: bool | None = None, surge_mps: float | None = None) -> GuidanceStep:
         """One guidance step at mission time t_s, from the newest navigation. `in_control`:
         whether the frontseat lets the backseat steer now (None: not known, as without a
         frontseat status); `surge_mps`: the speed of an own hold."""
@@ -93,7 +93,7 @@ class PathQueue:
         if changed or t_s >= self._next_progress_s:
             progress = self.progress(t_s, self._cross_track_m)
             self._next_progress_s = t_s + PROGRESS_PERIOD_MISSION_S
-        return Step(setpoint, progress)
+        return GuidanceStep(setpoint, progress)
 
     def receive(self, cmd: FollowPath) -> None:
         if len(cmd.path.points) < 2:

@@ -29,7 +29,7 @@ _RING_E = (_RING_M[:, None] * np.sin(_DIRECTIONS)[None, :]).ravel()
 _RING_D = np.repeat(_RING_M, len(_DIRECTIONS))
 
 
-class Seabed(Protocol):
+class SeabedBelow(Protocol):
     def depth_below(self, north_m: np.ndarray, east_m: np.ndarray) -> np.ndarray:
         """The depth of whatever is directly below each point (seabed or a target's top)."""
         ...
@@ -45,7 +45,7 @@ class Command:
 
 
 class Envelope:
-    def __init__(self, spec: VehicleSpec, seabed: Seabed) -> None:
+    def __init__(self, spec: VehicleSpec, seabed: SeabedBelow) -> None:
         self.spec = spec
         self.seabed = seabed
         self._safe: tuple[tuple[float, float], float] | None = None  # where, and its depth

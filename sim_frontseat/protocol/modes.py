@@ -31,7 +31,7 @@ Loss = Literal["deadline_missed", "setpoint_timeout"]
 Screened = Literal["rejected", "ignored", "taken"]
 
 
-class Request(Enum):
+class ControlRequest(Enum):
     """What a request for control came to."""
 
     REFUSED = "refused"  # not in this mode, or the mission timer ran out: said as an event
@@ -179,21 +179,21 @@ class FrontseatProtocol:
 
     # -- the backseat's commands ----------------------------------------------------------------
 
-    def request_control(self, t: float, reason: str = "") -> Request:
+    def request_control(self, t: float, reason: str = "") -> ControlRequest:
         """A request arms the grant (in LOITER); only a valid setpoint after it takes control,
         so a backseat that asks while its setpoints cannot follow (a stopped follower) never
         gets control only to lose it a timeout later."""
         if self.mode is Mode.HANDOVER and self.in_time(t):
-            return Request.HANDOVER
+            return ControlRequest.HANDOVER
         if self.mode is Mode.LOITER and self.in_time(t):
             if self.control_requested:
-                return Request.ARMED_ALREADY
+                return ControlRequest.ARMED_ALREADY
             self.control_requested = reason or "control requested"
             self.requested_s = t
             self._event("control_requested", t, self.control_requested)
-            return Request.ARMED
+            return ControlRequest.ARMED
         self._event("control_refused", t, f"cannot grant control in {self.mode.value}")
-        return Request.REFUSED
+        return ControlRequest.REFUSED
 
     def withdraw_request(self, t: float, reason: str) -> None:
         """A request that cannot be met after all (the frontseat says why): the backseat may

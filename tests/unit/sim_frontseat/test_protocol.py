@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from schemas.frontseat import EventKind, Mode
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
-from sim_frontseat.protocol.modes import LOSS, FrontseatProtocol, Request
+from sim_frontseat.protocol.modes import LOSS, ControlRequest, FrontseatProtocol
 
 SCENARIO = Scenario.model_validate({"survey": {"depth": 6.0},
                                     "frontseat": {"handover_deadline": 10.0,
@@ -116,21 +116,21 @@ def test_a_request_arms_the_grant_and_only_a_setpoint_after_it_takes_control():
     p.keep_deadlines(111.0)
     assert offer(p, 112.0) == "ignored"  # no request: the backseat is not in control
     p.take_events()
-    assert p.request_control(113.0, "plan ready") is Request.ARMED
-    assert p.request_control(113.5, "again") is Request.ARMED_ALREADY
+    assert p.request_control(113.0, "plan ready") is ControlRequest.ARMED
+    assert p.request_control(113.5, "again") is ControlRequest.ARMED_ALREADY
     assert p.mode is Mode.LOITER and p.status(113.5).control_requested
     assert kinds(p) == ["control_requested"]  # asked once, said once
     assert offer(p, 114.0) == "accepted"
     assert p.mode is Mode.BACKSEAT and not p.control_requested
     assert p.timeline[-1].reason == "first valid setpoint after the request (plan ready)"
-    assert p.request_control(115.0) is Request.REFUSED  # in control already
+    assert p.request_control(115.0) is ControlRequest.REFUSED  # in control already
     assert p.take_events()[-1].reason == "cannot grant control in BACKSEAT"
     assert p.counts.ignored == 1
 
 
 def test_dune_grants_on_its_evidence_and_takes_control_back_by_its_own_timeout():
     p = at_handover()
-    assert p.request_control(101.0) is Request.HANDOVER  # nothing to arm
+    assert p.request_control(101.0) is ControlRequest.HANDOVER  # nothing to arm
     assert p.grant(102.0, "DUNE follows the first Reference")
     assert p.timeline[-1].reason == "DUNE follows the first Reference"
     with pytest.raises(ValueError):
@@ -166,11 +166,11 @@ def test_mission_done_surfaces_only_once_the_backseat_had_its_turn():
 def test_the_mission_timer_wins_over_a_request_and_a_grant_at_its_end():
     p = at_handover()
     p.keep_deadlines(111.0)
-    assert p.request_control(TIMEOUT - 1.0) is Request.ARMED
+    assert p.request_control(TIMEOUT - 1.0) is ControlRequest.ARMED
     assert offer(p, TIMEOUT) == "ignored"  # the timer ran out: no grant from LOITER,
     assert not p.grant(TIMEOUT, "DUNE follows the first Reference")  # whoever tells it
     assert p.mode is Mode.LOITER
-    assert p.request_control(TIMEOUT + 0.1) is Request.REFUSED
+    assert p.request_control(TIMEOUT + 0.1) is ControlRequest.REFUSED
     assert p.mission_timer(TIMEOUT + 0.1)
     assert not p.mission_timer(TIMEOUT + 1.0)  # once
     assert p.mode is Mode.SURFACE
@@ -252,9 +252,9 @@ class Run:
             p.grant(t, "followed")
         elif op == "request":
             result = p.request_control(t, arg)
-            assert (result is Request.REFUSED) == (
+            assert (result is ControlRequest.REFUSED) == (
                 not p.in_time(t) or p.mode not in (Mode.HANDOVER, Mode.LOITER))
-            self.armed |= result is Request.ARMED
+            self.armed |= result is ControlRequest.ARMED
         elif op == "withdraw" and p.control_requested:
             p.withdraw_request(t, "withdrawn")
             self.armed = False

@@ -17,7 +17,7 @@ from schemas.scenario import Scenario, VehicleSpec
 from sim_frontseat.payload.multibeam import MultibeamSonar
 from sim_frontseat.payload.world import World
 from sim_frontseat.protocol.envelope import Command
-from sim_frontseat.protocol.modes import Request
+from sim_frontseat.protocol.modes import ControlRequest
 from sim_frontseat.protocol.survey import lane_pieces, survey_legs, survey_plan
 from sim_frontseat.simulation import Simulation
 from sim_frontseat.vehicle import Vehicle, VehicleState
@@ -281,7 +281,7 @@ def test_frontseat_deadline_timeout_request_and_mission_timer_without_a_bus():
     assert sim.mode is Mode.LOITER
     assert sim.t == pytest.approx(t_handover + 2.0 + 2.0, abs=0.25)
     assert sim.setpoint(sp) == "ignored"
-    assert sim.frontseat.protocol.request_control(sim.t) is Request.ARMED
+    assert sim.frontseat.protocol.request_control(sim.t) is ControlRequest.ARMED
     assert sim.mode is Mode.LOITER  # a request arms the grant...
     assert sim.frontseat.protocol.status(sim.t).control_requested
     sim.step()
@@ -289,7 +289,7 @@ def test_frontseat_deadline_timeout_request_and_mission_timer_without_a_bus():
     assert sim.setpoint(sp) == "clamped"  # ...the first valid setpoint after it takes control
     assert sim.mode is Mode.BACKSEAT
     assert not sim.frontseat.protocol.status(sim.t).control_requested
-    assert sim.frontseat.protocol.request_control(sim.t) is Request.REFUSED  # in control
+    assert sim.frontseat.protocol.request_control(sim.t) is ControlRequest.REFUSED  # in control
     while sim.mode is not Mode.ENDED:
         sim.step()
     modes = [e.mode for e in sim.frontseat.protocol.timeline]

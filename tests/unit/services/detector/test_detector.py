@@ -36,10 +36,10 @@ from sim_frontseat.clouds import (
     CylinderTarget,
     Disc,
     Hill,
+    Lawnmower,
     LShape,
-    Rect,
+    RectHole,
     Seabed,
-    Survey,
     TruthTarget,
     survey,
 )
@@ -52,7 +52,7 @@ CELL = 5.0
 # the range noise at the swath edges, where beams graze): up to 0.4 m here, 20 % of a 2 m
 # object. So the random targets are 2.5 m across or more; smaller ones, in the fixed cases,
 # are held to what their sampling allows.
-PLAN = Survey(n0=0.0, n1=120.0, e0=0.0, e1=140.0, lanes_e=(0.0, 35.0, 70.0, 105.0, 140.0),
+PLAN = Lawnmower(n0=0.0, n1=120.0, e0=0.0, e1=140.0, lanes_e=(0.0, 35.0, 70.0, 105.0, 140.0),
               depth_m=8.0, beams=128, rate_hz=4.0)
 CENTRE = (60.0, 70.0)
 
@@ -153,7 +153,7 @@ def assert_covered(cloud: Cloud, truth: TruthTarget) -> None:
 
 def test_the_papers_wreck_and_cylinder_are_found():
     """The paper's mission: 35 m altitude, 256 beams at 2 Hz, lanes 70 m apart, a 5 m hill."""
-    plan = Survey(n0=0.0, n1=150.0, e0=0.0, e1=210.0, lanes_e=(0.0, 70.0, 140.0, 210.0),
+    plan = Lawnmower(n0=0.0, n1=150.0, e0=0.0, e1=210.0, lanes_e=(0.0, 70.0, 140.0, 210.0),
                   depth_m=10.0, beams=256, rate_hz=2.0, noise_m=0.05)
     bed = Seabed(depth=45.0, hills=[Hill(center=(120.0, 150.0), height=5.0, sigma=40.0)],
                  roughness=0.0)
@@ -322,9 +322,9 @@ def check_gaps(cloud: Cloud, result, area: np.ndarray) -> None:
     assert not (deep_covered & in_gap).any(), "a gap reaches into covered ground"
 
 
-def extent(h: Rect | LShape | Disc) -> tuple[float, float, float, float]:
+def extent(h: RectHole | LShape | Disc) -> tuple[float, float, float, float]:
     """(n0, e0, n1, e1) of a hole's bounding box."""
-    if isinstance(h, Rect):
+    if isinstance(h, RectHole):
         return (h.n0, h.e0, h.n1, h.e1)
     if isinstance(h, LShape):
         return (min(h.a.n0, h.b.n0), min(h.a.e0, h.b.e0), max(h.a.n1, h.b.n1),
@@ -333,9 +333,10 @@ def extent(h: Rect | LShape | Disc) -> tuple[float, float, float, float]:
 
 
 hole = st.one_of(
-    st.builds(lambda n, e, dn, de: Rect(n, e, n + dn, e + de),
+    st.builds(lambda n, e, dn, de: RectHole(n, e, n + dn, e + de),
               st.floats(5, 80), st.floats(5, 100), st.floats(8, 30), st.floats(8, 30)),
-    st.builds(lambda n, e, a, b, t: LShape(Rect(n, e, n + a, e + t), Rect(n, e, n + t, e + b)),
+    st.builds(lambda n, e, a, b, t: LShape(RectHole(n, e, n + a, e + t),
+                                           RectHole(n, e, n + t, e + b)),
               st.floats(5, 70), st.floats(5, 90), st.floats(15, 40), st.floats(15, 40),
               st.floats(8, 14)),
     st.builds(Disc, st.floats(15, 105), st.floats(15, 125), st.floats(6, 15)),
@@ -542,7 +543,7 @@ def test_points_in_a_line_get_a_rectangle_of_no_width_and_one_point_a_point():
 def test_float32_and_float64_soundings_give_the_same_answer():
     bed = seabed(26.0, (0.01, 0.01), [])
     cloud = survey(PLAN, bed, [BoxTarget(kind="box", center=SLOTS[0], size=(6, 3, 1.5),
-                                         yaw=40)], holes=[Rect(80, 80, 100, 100)], seed=2)
+                                         yaw=40)], holes=[RectHole(80, 80, 100, 100)], seed=2)
     a = detect(cloud.soundings, cloud.area)
     b = detect(cloud.soundings.astype(np.float64), cloud.area)
     assert a.soundings == b.soundings <= len(cloud.soundings)
