@@ -25,6 +25,7 @@ from schemas.scenario import BoxTarget, Scenario
 from schemas.topics import FRONTSEAT_EVENT, MISSION_STATUS
 from sim_frontseat.payload.world import World
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
+from tests.helpers.timelines import differences, kept_for
 
 SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
 
@@ -150,6 +151,9 @@ def test_auv_run_completes_every_scenario(scenario_file: Path, tmp_path: Path):
     assert report.scenario == scenario.name
     check_mission(report, scenario, tmp_path)
     assert "completed" in res.stdout and "map:" in res.stdout
+    # The same mission as before the change that last meant to change none (kept/: the
+    # frontseat's modes within half a second, the same targets, the same subareas).
+    assert not (changed := differences(kept_for(scenario.name), report)), changed
 
 
 def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:
