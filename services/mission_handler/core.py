@@ -11,7 +11,6 @@ queries (plan_queue.py), the detect queries (detect_queue.py) and the subareas (
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -28,7 +27,7 @@ from services.mission_handler.control import Control
 from services.mission_handler.detect_queue import DetectQueue
 from services.mission_handler.follower_watch import FollowerWatch
 from services.mission_handler.params import HandlerParams
-from services.mission_handler.path_ahead import PathAhead
+from services.mission_handler.path_ahead import PathAhead, handover_pose
 from services.mission_handler.plan_queue import PlanQueue
 from services.mission_handler.problem import limits
 from services.mission_handler.stage import Stage
@@ -76,10 +75,7 @@ class MissionCore:
     def on_event(self, ev: FrontseatEvent, now: Now) -> list[Action]:
         if ev.kind == "handover" and self.stage is Stage.WAITING:
             self.log.info("handover", t_s=ev.t_s, deadline_s=ev.deadline_s)
-            if ev.north_m is not None and ev.east_m is not None and ev.heading_rad is not None:
-                self.handover_pose = Pose(north_m=ev.north_m, east_m=ev.east_m,
-                                          depth_m=self.spec.survey.depth,
-                                          heading_rad=ev.heading_rad % (2 * math.pi))
+            self.handover_pose = handover_pose(ev, self.spec.survey.depth)
             self.state.handover_t_s = ev.t_s
             self.out.save()
             self._enter(Stage.HANDOVER)
@@ -136,8 +132,7 @@ class MissionCore:
         return self._advance(now)
 
     def on_tick(self, now: Now) -> list[Action]:
-        """Now and then (the service: ten times a wall second): for what waits on wall time
-        or on navigation."""
+        """Now and then: for what waits on wall time or on navigation."""
         return self._advance(now)
 
     # -- the stages ---------------------------------------------------------------------------
@@ -271,10 +266,10 @@ class MissionCore:
     # -- what the handler tells ---------------------------------------------------------------
 
     def awaiting_computation(self) -> bool:
-        """Waiting on the backseat's computing (the detection after the handover, or a plan),
-        or about to decide that the mission is done: the service says so, and a simulated
-        clock runs at the computer's speed meanwhile, so the decision costs the mission what
-        it would in the water."""
+        """The backseat computing where the runtime's own lease (queries in flight, their
+        handlers, worker pools) does not see it: the survey's detection awaited, a query not
+        yet asked or its answer not yet taken in, a missing service's back-off, the approach
+        to "mission done". A simulated clock then runs at the computer's speed."""
         s, job = self.state, self.plans.job
         if s.handover_t_s is None or s.mission_done:
             return False

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSpec, SubareaState
 from schemas.nav import NavState
 from schemas.planning import FollowPath, Pose, Route
@@ -30,6 +31,14 @@ class SentPath:
     path_id: str
     length_m: float
     kind: str
+
+
+def handover_pose(ev: FrontseatEvent, depth_m: float) -> Pose | None:
+    """Where the handover event says the vehicle was, at `depth_m` (None: it does not say)."""
+    if ev.north_m is None or ev.east_m is None or ev.heading_rad is None:
+        return None
+    return Pose(north_m=ev.north_m, east_m=ev.east_m, depth_m=depth_m,
+                heading_rad=ev.heading_rad % (2 * math.pi))
 
 
 class PathAhead:

@@ -130,7 +130,7 @@ class MissionHandler(Service):
                 case _:
                     raise TypeError(f"the mission handler was handed a {type(item).__name__}")
             self._do(actions)
-            # Waiting for the detector or the planner is the backseat computing, hops included.
+            # The exceptions to the runtime's own lease: see MissionCore.awaiting_computation.
             self.ctx.computing.hold("mission", core.awaiting_computation())
 
     def _do(self, actions: list[Action]) -> None:
