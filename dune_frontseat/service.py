@@ -50,7 +50,7 @@ from sim_frontseat.protocol.envelope import Command, Envelope
 from sim_frontseat.protocol.params import VehicleRecordParams
 from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, write_timeline
 from sim_frontseat.protocol.survey import survey_plan
-from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
+from sim_frontseat.protocol.ticks import FLUSH_WALL_S, TICK_PERIOD_WALL_S
 
 NAV_PERIOD_MISSION_S = 0.1  # our navigation: 10 Hz, of DUNE's 20
 DEPTH_RATE_WINDOW_MISSION_S = 3.0
@@ -58,7 +58,6 @@ DEPTH_RATE_WINDOW_MISSION_S = 3.0
 # sleep wall seconds.
 STATUS_PERIOD_WALL_S = 1.0
 REFERENCE_PERIOD_WALL_S = 0.5  # References at 2 Hz: DUNE replans its path on each new one
-FLUSH_WALL_S = 0.3
 PLAN_REQUEST = 1
 
 

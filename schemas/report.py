@@ -10,6 +10,7 @@ from typing import Literal
 from pydantic import Field
 
 from schemas.base import Model
+from schemas.detection import CoverageGap
 from schemas.timeline import TimelineEntry
 
 NorthEast = tuple[float, float]
@@ -37,6 +38,10 @@ class ReportGap(Model):
     id: int
     polygon: list[NorthEast]
     area: float = Field(description="m^2")
+
+    @classmethod
+    def of(cls, gap: CoverageGap) -> ReportGap:
+        return cls(id=gap.id, polygon=gap.polygon_m, area=gap.area_m2)
 
 
 class PlanEntry(Model):

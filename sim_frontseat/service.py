@@ -44,13 +44,12 @@ from sim_frontseat.pacing import UNMEASURED_PACE_MAX, TickPacer
 from sim_frontseat.protocol.params import VehicleRecordParams
 from sim_frontseat.protocol.record import RECORD_EVERY_WALL_S, FlightRecord, write_timeline
 from sim_frontseat.protocol.survey import survey_plan
-from sim_frontseat.protocol.ticks import TICK_PERIOD_WALL_S
+from sim_frontseat.protocol.ticks import FLUSH_WALL_S, TICK_PERIOD_WALL_S
 from sim_frontseat.simulation import Simulation
 
 LOG_EVERY_STEPS = 10  # the vehicle's own log: 1 Hz mission time
 STATUS_PERIOD_MISSION_S = 1.0
 LAG_WARN_MISSION_S = 1.0  # this far behind its pace, it says so and re-times itself
-FLUSH_WALL_S = 0.3  # after the end, let the last messages leave before the session closes
 # At the survey's end the backseat always computes (the detection, then the first plan), but
 # its word that it does is a message away: at speed K that hop alone would cost K times its
 # wall time. So the frontseat counts the handover itself as computing for this long (wall s),

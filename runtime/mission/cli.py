@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import functools
+import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Protocol
@@ -41,10 +42,18 @@ class FrontseatChoice(Protocol):
 
 @functools.cache
 def frontseats() -> dict[str, FrontseatChoice]:
-    """The installed frontseats by name, the default first."""
+    """The installed frontseats by name, the default first. One that cannot be loaded is left
+    out with a line on stderr: every `auv` command reads them, and a broken package must not
+    take the others with it."""
     found = {ep.name: ep for ep in entry_points(group=FRONTSEATS)}
-    return {name: found[name].load()
-            for name in sorted(found, key=lambda n: (n != DEFAULT_FRONTSEAT, n))}
+    out: dict[str, FrontseatChoice] = {}
+    for name in sorted(found, key=lambda n: (n != DEFAULT_FRONTSEAT, n)):
+        try:
+            out[name] = found[name].load()
+        except ImportError as exc:
+            print(f"auv: frontseat {name} ({found[name].value}) left out: {exc}",
+                  file=sys.stderr)
+    return out
 
 
 def _arguments(r: argparse.ArgumentParser) -> None:

@@ -196,8 +196,7 @@ class MissionListener:
                    for t in (det.targets if det else [])]
         # The gaps the survey left: what the backseat set out to fill.
         first = self.survey_detection or det
-        gaps = [ReportGap(id=g.id, polygon=g.polygon_m, area=g.area_m2)
-                for g in (first.gaps if first else [])]
+        gaps = [ReportGap.of(g) for g in (first.gaps if first else [])]
         plan = [PlanEntry(kind="transit" if p.kind == "hold" else p.kind,
                           target_or_gap_id=p.ref_id, planning_s=round(p.planning_s, 4),
                           length_m=round(p.path.length_m, 2),

@@ -68,7 +68,7 @@ def as_result(found: Findings) -> DetectResult:
         targets=[ReportTarget(id=t.id, center=t.center_m, size=t.size_m,
                               yaw=float(np.degrees(t.yaw_rad)), top_depth=t.top_depth_m,
                               points=t.points) for t in found.targets],
-        gaps=[ReportGap(id=g.id, polygon=g.polygon_m, area=g.area_m2) for g in found.gaps],
+        gaps=[ReportGap.of(g) for g in found.gaps],
         gap_cells=[g.cells for g in found.gaps], bathymetry=found.bathymetry,
         soundings=found.soundings, noise_m=found.noise_m, new_ids=found.new_ids,
         merged=found.merged, rejected=found.rejected, changed_cells=found.changed_cells,

@@ -123,7 +123,8 @@ class Detector(Service):
         async with self.ctx.worker_pool(1, warm_up=_warm_up) as pool:
             self.pool = pool
             await pool.warmed()
-            await pool.run(_start, spec, self.params.seed)
+            # Before the service is ready: nothing waits on it, as the warm-up.
+            await pool.run(_start, spec, self.params.seed, background=True)
             self.spool: Spool | None = None
             if self.params.spool:
                 self.spool, replay = Spool.open(self.params.spool)

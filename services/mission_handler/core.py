@@ -267,9 +267,9 @@ class MissionCore:
 
     def awaiting_computation(self) -> bool:
         """The backseat computing where the runtime's own lease (queries in flight, their
-        handlers, worker pools) does not see it: the survey's detection awaited, a query not
-        yet asked or its answer not yet taken in, a missing service's back-off, the approach
-        to "mission done". A simulated clock then runs at the computer's speed."""
+        handlers, worker pools) does not see all of it: the survey's detection awaited, a
+        query from its asking to its answer taken in (the inbox's hops too), a missing
+        service's back-off, the approach to "mission done"."""
         s, job = self.state, self.plans.job
         if s.handover_t_s is None or s.mission_done:
             return False

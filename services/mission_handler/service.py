@@ -166,7 +166,7 @@ class MissionHandler(Service):
 
     async def _tick(self) -> None:
         while True:
-            await asyncio.sleep(TICK_WALL_S)  # wall: what waits on the detector's wall time
+            await asyncio.sleep(TICK_WALL_S)
             self.inbox.put_nowait(Tick())
 
     async def _publish_status(self) -> None:

@@ -57,6 +57,20 @@ def test_the_frontseats_come_the_default_first_each_saying_how_it_flies():
         assert f.help and "\n" not in f.help
 
 
+def test_a_frontseat_that_cannot_be_had_is_left_out_with_one_line(monkeypatch, capsys):
+    group = mission_cli.FRONTSEATS
+    eps = [EntryPoint("broken", "no_such_module:FRONTSEAT", group),
+           EntryPoint("sim", "sim_frontseat.cli:FRONTSEAT", group)]
+    monkeypatch.setattr(mission_cli, "entry_points", lambda group: eps)
+    mission_cli.frontseats.cache_clear()
+    try:
+        assert list(mission_cli.frontseats()) == ["sim"]
+    finally:
+        mission_cli.frontseats.cache_clear()
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("auv: frontseat broken ") and "left out" in line
+
+
 def test_auv_run_help_names_each_frontseats_launch_file(capsys):
     with pytest.raises(SystemExit):
         cli.main(["run", "--help"])
