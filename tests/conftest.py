@@ -32,6 +32,9 @@ REPO = Path(__file__).resolve().parent.parent
 settings.register_profile("suite", deadline=None,
                           phases=[Phase.explicit, Phase.reuse, Phase.generate])
 settings.register_profile("shrink", deadline=None)
+# `make test-fast` (--hypothesis-profile=fast): the suite's settings, and the expensive property
+# tests draw fewer examples (tests/helpers/budget.py says which and how many).
+settings.register_profile("fast", parent=settings.get_profile("suite"))
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "suite"))
 # Credentials files of the routers the tests start go here, not into the user's ~/.auv.
 os.environ.setdefault("AUV_HOME", tempfile.mkdtemp(prefix="auv-test-home-"))

@@ -8,7 +8,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, example, given
 from hypothesis import strategies as st
 
 from schemas.scenario import Hill
@@ -18,12 +18,13 @@ from services.detector.significance import Evidence, judge
 from services.detector.targets import TargetBox
 from sim_frontseat.clouds import BoxTarget, CylinderTarget, survey
 from sim_frontseat.random_worlds import random_world
+from tests.helpers.budget import examples
 from tests.helpers.surveys import lane_pings, small
 from tests.unit.services.detector.test_detector import PLAN, SLOTS, seabed, target_at
 
-
-def examples(n: int) -> settings:
-    return settings(max_examples=n, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Whole surveys, updated as they arrive, of ~0.4-0.8 s an example: counted by
+# tests/helpers/budget.py, which draws a quarter of them in `make test-fast`.
+SURVEYS = (HealthCheck.too_slow,)
 
 
 def key(t):
@@ -31,7 +32,7 @@ def key(t):
     return (t.center_m, t.size_m, t.yaw_rad, t.top_depth_m, t.points)
 
 
-@examples(10)
+@examples(10, suppress=SURVEYS)
 @given(objects=st.lists(st.sampled_from(range(4)), min_size=1, max_size=4, unique=True)
        .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
        cuts=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=6),
@@ -61,7 +62,7 @@ def test_an_updated_detection_equals_one_over_the_same_soundings(objects, cuts, 
                                                           for g in once.gaps]
 
 
-@examples(6)
+@examples(6, suppress=SURVEYS)
 @given(objects=st.lists(st.sampled_from(range(4)), min_size=2, max_size=4, unique=True)
        .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
        chunks=st.integers(2, 8), report_at=st.floats(0.3, 1.0), seed=st.integers(0, 2**16))
@@ -93,7 +94,7 @@ def test_a_restart_from_the_soundings_and_the_ids_gives_the_same_targets_the_sam
             (t.id, key(t)) for t in b.targets)
 
 
-@examples(8)
+@examples(8, suppress=SURVEYS)
 @given(objects=st.lists(st.sampled_from(range(4)), min_size=2, max_size=4, unique=True)
        .flatmap(lambda ks: st.tuples(*[target_at(SLOTS[k]) for k in ks])),
        chunks=st.integers(3, 12), seed=st.integers(0, 2**16))
@@ -161,7 +162,7 @@ def test_a_target_in_a_skipped_lane_is_found_when_the_lane_is_filled():
 PLAN_AREA = [(0.0, 0.0), (0.0, 140.0), (120.0, 140.0), (120.0, 0.0)]
 
 
-@examples(6)
+@examples(6, suppress=SURVEYS)
 @given(seed=st.integers(0, 2**20), hill=st.tuples(st.floats(20, 80), st.floats(20, 100),
                                                   st.floats(4, 8), st.floats(30, 70)))
 def test_no_target_appears_on_a_rough_hilly_seabed_without_any(seed, hill):

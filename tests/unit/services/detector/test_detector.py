@@ -43,6 +43,7 @@ from sim_frontseat.clouds import (
     TruthTarget,
     survey,
 )
+from tests.helpers.budget import examples
 
 CELL = 5.0
 # The test survey: 120 x 140 m, five lanes 35 m apart flown at 8 m over a seabed about 26 m
@@ -65,10 +66,9 @@ def detect(soundings, area, *args, **kw):
 SLOTS = [(30.0, 35.0), (30.0, 105.0), (90.0, 35.0), (90.0, 105.0)]  # one target each
 
 
-def examples(n: int) -> settings:
-    """n surveys of ~0.1-0.2 s each (generation and detection): the file stays near 30 s."""
-    return settings(max_examples=n, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+# A survey a property example, of ~0.1-0.2 s each (generation and detection): counted by
+# tests/helpers/budget.py, which draws a quarter of them in `make test-fast`.
+SURVEYS = (HealthCheck.too_slow, HealthCheck.filter_too_much)
 
 
 def seabed(depth: float, slope: tuple[float, float], hills: list[Hill]) -> Seabed:
@@ -180,7 +180,7 @@ def test_the_papers_wreck_and_cylinder_are_found():
     assert [t.id for t in result.targets] == list(range(len(result.targets)))
 
 
-@examples(40)
+@examples(40, suppress=SURVEYS)
 @given(bed=beds, objects=targets(), noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
 # A 2.9 m box under the keel: the beams just past its top's edges fall to the seabed 0.53 m
 # beyond, two steps of its sampling, and halfway to them the box came out 3.02 m for 2.5.
@@ -218,7 +218,7 @@ def test_targets_just_a_metre_tall_are_found_at_every_noise_level(noise):
     assert len(result.targets) == 4
 
 
-@examples(30)
+@examples(30, suppress=SURVEYS)
 @given(bed=beds, noise=st.floats(0.02, 0.1), spikes=st.floats(0.0, 2e-3),
        strays=st.integers(0, 60), seed=st.integers(0, 2**16))
 def test_an_empty_hilly_seabed_has_no_target(bed, noise, spikes, strays, seed):
@@ -247,7 +247,7 @@ def test_a_few_stray_echoes_together_are_no_target_but_a_small_object_is():
 # -- the seabed ---------------------------------------------------------------------------
 
 
-@examples(25)
+@examples(25, suppress=SURVEYS)
 @given(bed=beds, objects=targets(), noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
 def test_the_bathymetry_follows_the_seabed_under_the_soundings(bed, objects, noise, seed):
     cloud = survey(replace(PLAN, noise_m=noise), bed, objects, seed=seed)
@@ -343,7 +343,7 @@ hole = st.one_of(
 )
 
 
-@examples(40)
+@examples(40, suppress=SURVEYS)
 @given(bed=beds, holes=st.lists(hole, max_size=3), skip=st.sampled_from([(), (1,), (3,)]),
        noise=st.floats(0.02, 0.1), seed=st.integers(0, 2**16))
 def test_gaps_match_the_holes_within_a_cell(bed, holes, skip, noise, seed):

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from schemas.scenario import VehicleSpec
@@ -14,6 +14,7 @@ from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
 from sim_frontseat.protocol.envelope import Command
 from sim_frontseat.vehicle import Vehicle, VehicleState
+from tests.helpers.budget import examples
 
 SPEC = VehicleSpec()  # the paper's vehicle: 1.5 m/s, 15 m turns, 0.3 m/s vertical
 
@@ -47,7 +48,7 @@ def line(length=2000.0, heading_deg=0.0, depth=10.0):
     return np.column_stack([s * math.cos(h), s * math.sin(h), np.full_like(s, depth)])
 
 
-@settings(max_examples=12, deadline=None)
+@examples(12)  # a 1000 s flight at 10 Hz an example, ~0.6 s: tests/helpers/budget.py
 @given(offset=st.floats(-60, 60), heading_off=st.floats(-90, 90), path_heading=st.floats(0, 360))
 def test_cross_track_converges_on_a_straight_line(offset, heading_off, path_heading):
     h = math.radians(path_heading)

@@ -19,6 +19,7 @@ from services.planner.dubins import (
     planar_length,
     planar_path,
 )
+from tests.helpers.budget import examples
 
 R = 15.0
 GAMMA = math.asin(0.3 / 1.5)  # the default vehicle: 0.3 m/s up or down at 1.5 m/s
@@ -103,7 +104,7 @@ def test_a_half_turn_to_starboard_raises_the_heading():
     assert path.word.startswith("R")
 
 
-@settings(max_examples=6, deadline=None)
+@examples(6)  # 108 least-squares solves an example, about a second: tests/helpers/budget.py
 @given(poses, poses, st.floats(5, 30))
 def test_planar_length_matches_an_independent_numeric_search(q0, q1, r):
     assert planar_length(q0, q1, r) == pytest.approx(brute_force_planar(q0, q1, r), abs=1e-6)

@@ -18,11 +18,13 @@ from schemas.planning import Obstacle
 from services.planner import PlanError, plan
 from services.planner.dubins import planar_length
 from services.planner.validity import Validity
+from tests.helpers.budget import examples
 
 SPEED, RADIUS, VSPEED = 1.5, 15.0, 0.3
 MARGIN = 2.0
-SLOW = settings(max_examples=12, deadline=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+# A search of SAMPLES // 2 samples and a smoothing an example, ~0.5-0.9 s each: counted by
+# tests/helpers/budget.py, which draws a quarter of them in `make test-fast`.
+SLOW = examples(12, suppress=(HealthCheck.too_slow, HealthCheck.filter_too_much))
 
 
 # -- the test's own geometry -----------------------------------------------------------------
