@@ -23,9 +23,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 --dist worksteal
 
-# The unit tests alone: every pure piece, no bus, no process.
+# The unit tests alone: every pure piece, no bus, no process; on both cores, and with the
+# expensive property tests drawing a quarter of their examples (tests/helpers/budget.py).
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m unit
+	$(BIN)/python -m pytest -m unit -n 2 --dist worksteal --hypothesis-profile=fast
 
 # Long runs on a loaded host (CPU hogs started by the tests themselves); .ci/run runs them.
 test-soak: $(STAMP)
