@@ -156,6 +156,7 @@ class Driver:
         self.end: tuple[float, ...] | None = None  # where the last path sent ends
         self.said_done = False
         self.nav = True
+        self.fed = False
 
     def now(self, with_nav: bool = True) -> Now:
         status = FrontseatStatus(t_s=self.t, mode=self.mode, mode_since_s=0.0,
@@ -164,6 +165,7 @@ class Driver:
                    nav=nav(n=20.0, e=30.0, heading=0.5, t=self.t) if with_nav else None)
 
     def took(self, actions) -> None:
+        self.fed = True  # the core was given this input
         finished = self.c.state.mission_done and self.said_done
         for a in actions:
             if finished:  # once "mission done" is said, only saves
@@ -208,6 +210,7 @@ class Driver:
 
     def step(self, op) -> None:
         c, kind = self.c, op[0]
+        self.fed = False  # an answer to no question, say, is not given
         self.nav = kind != "handover" or op[1]  # whether this input comes with navigation
         if kind == "restart_handler":  # killed and started again from its checkpoint
             saved = MissionCheckpoint.model_validate_json(c.state.model_dump_json())
@@ -301,6 +304,16 @@ WHOLE_MISSION = [*[("plan_reply", True)] * 6, *FLOWN, ("detect_answer", "report"
                                 ("progress", 0, 0.1), *WHOLE_MISSION])
 @example(start="detected", ops=[("restart_handler",), ("bathymetry",), *WHOLE_MISSION])
 @example(start="handed_over", ops=[("tick", 30.0, 1.0, True)] * 5)  # no detection: done
+# Lost while the survey's detection was awaited, then an answer to no query (not given):
+# the take-back comes with the next input that is.
+@example(start="none", ops=[
+    ("progress", 1, 0.5), ("restart_handler",), ("plan_reply", True), ("handover", False),
+    ("plan_fail", "goal_invalid"), ("progress", 0, 0.23), ("plan_reply", True),
+    ("progress", 2, 0.65), ("plan_reply", True), ("update", {2}, True), ("progress", 3, 0.0),
+    ("detection", 3, 0, False), ("progress", 0, 0.56), ("plan_reply", True),
+    ("lost", "deadline_missed"), ("progress", 3, 0.74), ("tick", 0.0, 2.04, False),
+    ("detect_answer", "no_queryable: x"), ("progress", 3, 0.54), ("plan_reply", False),
+    ("plan_reply", False), ("plan_reply", False)])
 def test_a_core_fed_anything_makes_only_allowed_transitions_and_keeps_its_word(start, ops):
     """Whatever comes, in whatever order: no transition outside the table (a StageError),
     the stage is DONE exactly when the mission is done once handed over, "done" is never
@@ -332,6 +345,7 @@ def test_a_core_fed_anything_makes_only_allowed_transitions_and_keeps_its_word(s
         done_labels |= {s.label for s in st_.subareas if s.status == "done"}
         # what is shown agrees with the stage
         assert (c.phase is Phase.DONE) == (c.stage is Stage.DONE)
-        if d.nav and c.stage in (Stage.PLANNING, Stage.FLYING) and not c.plans.asked():
+        if d.fed and d.nav and c.stage in (Stage.PLANNING, Stage.FLYING) \
+                and not c.plans.asked():
             assert not c.control.lost  # taken back from where the vehicle is
         assert math.isfinite(c.ahead.ahead_s())
