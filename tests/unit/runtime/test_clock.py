@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from runtime.clock import MAX_EXTRAPOLATION_WALL_S, FollowerClock, MasterClock
+from runtime.clock import MAX_EXTRAPOLATION_WALL_S, Clock, FollowerClock, MasterClock
 
 
 class FakeTime:
@@ -77,19 +77,71 @@ def test_follower_restarts_with_a_restarted_master():
     assert follower.resets == 1
 
 
-async def test_every_keeps_its_schedule_and_skips_overruns():
+class SteppedClock(Clock):
+    """Mission time that moves only when it is slept through or worked through: `every` on
+    it runs the same whatever the host is doing."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    @property
+    def speed(self) -> float:
+        return 1.0
+
+    def now(self) -> float:
+        return self.t
+
+    async def sleep_until(self, t_s: float) -> None:
+        await asyncio.sleep(0)
+        self.t = max(self.t, t_s)
+
+
+@settings(max_examples=60, deadline=None)
+@given(period=st.floats(0.5, 20.0),
+       works=st.lists(st.floats(0.0, 100.0) | st.just(0.0), min_size=2, max_size=30))
+def test_every_keeps_its_schedule_and_skips_overruns(period, works):
+    """Deadlines stay on the grid whatever the body costs; a body that overruns by a period
+    or more skips the ticks it covered (counted), never fires them in a burst, and the next
+    tick is the last one of the grid not after it ended."""
+    clock = SteppedClock()
+
+    async def run() -> list[tuple[float, float]]:
+        out = []  # (due, mission time when its body ended)
+        async for due in clock.every(period):
+            clock.t += works[len(out)]
+            out.append((due, clock.t))
+            if len(out) == len(works):
+                return out
+        return out
+
+    seen = asyncio.run(run())
+    skipped = 0
+    for (due, ended), (nxt, _) in itertools.pairwise(seen):
+        steps = round((nxt - due) / period)
+        assert nxt - due == pytest.approx(steps * period, abs=1e-6)  # on the grid
+        assert steps >= 1
+        if ended - (due + period) >= period:  # overran by whole periods: those are skipped
+            assert ended - period < nxt <= ended + 1e-6
+        else:
+            assert steps == 1
+        skipped += steps - 1
+    assert clock.missed_ticks == skipped
+
+
+async def test_every_on_the_real_clock_skips_an_overrun_instead_of_bursting():
     clock = MasterClock(500.0)
     seen = []
     async for due in clock.every(5.0):
         seen.append(due)
         if len(seen) == 3:
-            await asyncio.sleep(0.05)  # 25 mission s of work: five ticks overrun
+            await asyncio.sleep(0.05)  # 25 mission s of work at least: five ticks overrun
         if len(seen) == 6:
             break
     gaps = [b - a for a, b in itertools.pairwise(seen)]
-    assert all(g == pytest.approx(5.0) or g >= 25.0 for g in gaps)
-    assert any(g >= 25.0 for g in gaps)
-    assert clock.missed_ticks >= 4
+    # A busy host may wake the loop late and skip more; it never fires two ticks in a burst.
+    assert all(g >= 5.0 - 1e-9 for g in gaps)
+    assert gaps[2] >= 25.0 - 1e-9
+    assert clock.missed_ticks == sum(round(g / 5.0) - 1 for g in gaps)
     assert all((d - seen[0]) % 5.0 == pytest.approx(0.0, abs=1e-9) for d in seen)
 
 
