@@ -194,7 +194,7 @@ class Service:
     def mission_params(cls, setup: Any) -> dict[str, Any]:
         """The parameters this service takes from a mission, given its setup (the
         application's own type: the runtime knows none of the vehicle's schemas); they
-        override the launch file's. None by default."""
+        override the launch file's. Nothing by default."""
         return {}
 
     def __init__(self, ctx: Context, params: Any) -> None:

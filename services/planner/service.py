@@ -19,7 +19,7 @@ from runtime.service import Service
 from schemas.base import Model
 from schemas.planning import PlanReply, PlanRequest, Route
 from schemas.topics import PLAN
-from services.planner import PlanError
+from services.planner import PlanError, plan
 
 
 class PlannerParams(Model):
@@ -47,8 +47,6 @@ class Solved:
 def solve(request: PlanRequest, margin_m: float, smooth: bool, smooth_time_s: float) -> Solved:
     """One plan, in a worker process. Raises PlanError (which crosses the process as itself)
     when the planner cannot answer."""
-    from services.planner import plan  # the worker imports it once, on first use
-
     def pose(p) -> tuple[float, float, float, float]:
         return (p.north_m, p.east_m, p.depth_m, math.degrees(p.heading_rad))
 
@@ -63,9 +61,7 @@ def solve(request: PlanRequest, margin_m: float, smooth: bool, smooth_time_s: fl
 
 
 def warm_up() -> None:
-    """Import the planner and load IPOPT, so that the first real query does not pay for it."""
-    from services.planner import plan
-
+    """Load IPOPT in the worker, so that the first real query does not pay for it."""
     plan((0.0, 0.0, 10.0, 0.0), (60.0, 0.0, 10.0, 0.0), budget_s=0.05)
     plan((0.0, 0.0, 10.0, 0.0), (60.0, 0.0, 10.0, 90.0), budget_s=0.05,
          area=[(-30.0, -20.0), (90.0, -20.0), (90.0, 5.0), (-30.0, 5.0)])
