@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -53,25 +53,33 @@ class Subcommand:
 
 def installed(reserved: set[str]) -> dict[str, Subcommand]:
     """The commands installed packages add, by name; none may take a name in `reserved`
-    (the framework's own). One that cannot be loaded is left out with a line on stderr,
-    so that a broken package does not take every other command with it."""
+    (the framework's own). One that cannot be had is left out with a line on stderr."""
     found: dict[str, Subcommand] = {}
     for ep in entry_points(group=GROUP):
         if ep.name in reserved or ep.name in found:
-            print(f"auv: command {ep.name} ({ep.value}) left out: the name is taken",
-                  file=sys.stderr)
+            left_out("command", ep, "the name is taken")
             continue
-        try:
-            command = ep.load()
-        except ImportError as exc:
-            print(f"auv: command {ep.name} ({ep.value}) left out: {exc}", file=sys.stderr)
-            continue
-        if not isinstance(command, Subcommand):
-            print(f"auv: command {ep.name} ({ep.value}) left out: not a Subcommand",
-                  file=sys.stderr)
-            continue
-        found[ep.name] = command
+        command = loaded("command", ep)
+        if command is not None and not isinstance(command, Subcommand):
+            left_out("command", ep, "not a Subcommand")
+        elif command is not None:
+            found[ep.name] = command
     return found
+
+
+def loaded(kind: str, ep: EntryPoint) -> Any | None:
+    """What an entry point names; None, with a line on stderr, when it cannot be imported:
+    every `auv` command reads the installed entry points, and a broken package must not take
+    the other commands with it."""
+    try:
+        return ep.load()
+    except ImportError as exc:
+        left_out(kind, ep, exc)
+        return None
+
+
+def left_out(kind: str, ep: EntryPoint, why: object) -> None:
+    print(f"auv: {kind} {ep.name} ({ep.value}) left out: {why}", file=sys.stderr)
 
 
 def fail(message: str, status: int = EXIT_CONFIG) -> int:

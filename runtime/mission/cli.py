@@ -10,14 +10,13 @@ from __future__ import annotations
 import argparse
 import asyncio
 import functools
-import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Protocol
 
 from runtime import log as logging_setup
 from runtime import security
-from runtime.commands import Subcommand, fail, speed_arg, tls_files
+from runtime.commands import Subcommand, fail, loaded, speed_arg, tls_files
 from runtime.mission.paths import DEFAULT_LAUNCH, DEFAULT_SCENARIO, find
 from schemas.files import FileError
 from schemas.launch import DEFAULT_ENDPOINT
@@ -42,17 +41,13 @@ class FrontseatChoice(Protocol):
 
 @functools.cache
 def frontseats() -> dict[str, FrontseatChoice]:
-    """The installed frontseats by name, the default first. One that cannot be loaded is left
-    out with a line on stderr: every `auv` command reads them, and a broken package must not
-    take the others with it."""
+    """The installed frontseats by name, the default first; one that cannot be loaded is
+    left out with a line on stderr."""
     found = {ep.name: ep for ep in entry_points(group=FRONTSEATS)}
     out: dict[str, FrontseatChoice] = {}
     for name in sorted(found, key=lambda n: (n != DEFAULT_FRONTSEAT, n)):
-        try:
-            out[name] = found[name].load()
-        except ImportError as exc:
-            print(f"auv: frontseat {name} ({found[name].value}) left out: {exc}",
-                  file=sys.stderr)
+        if (choice := loaded("frontseat", found[name])) is not None:
+            out[name] = choice
     return out
 
 
