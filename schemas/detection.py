@@ -63,3 +63,28 @@ class DetectRequest(Message):
     during: Literal["fill", "inspection"] = Field(
         description="what the soundings since the last report were flown for")
     label: str = Field(default="", max_length=128, description="the subarea just flown")
+
+
+class RelocateRequest(Message):
+    """Mission handler to detector: find this target again in the soundings since `since_t_s`
+    (the approach to its pass), in the navigation frame of now."""
+
+    t_s: float = Field(ge=0, description="mission time when asked, s")
+    target_id: int = Field(ge=0)
+    expected_m: NorthEast = Field(description="[north, east] where it should be now, m")
+    search_radius_m: float = Field(gt=0, description="look this far from expected_m, m")
+    size_m: tuple[float, float, float] = Field(description="[length, width, height] as found")
+    yaw_rad: float
+    since_t_s: float = Field(ge=0, description="only soundings from pings after this, s")
+
+
+class Relocation(Message):
+    """Where the detector saw a target again (design: the navigation frame of the pings)."""
+
+    t_s: float = Field(ge=0, description="mission time of the newest ping used, s")
+    target_id: int = Field(ge=0)
+    seen: bool
+    center_m: NorthEast | None = Field(None, description="[north, east] of the box seen, m")
+    top_depth_m: float | None = None
+    points: int = Field(0, ge=0, description="soundings of the target seen again")
+    reason: str = Field("", max_length=300, description="why not seen, when not")

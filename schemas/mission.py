@@ -53,7 +53,7 @@ class MissionSpec(Model):
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> MissionSpec:
         return cls(vehicle=scenario.vehicle, survey=scenario.survey,
-                   multibeam=scenario.multibeam, inspection=scenario.inspection,
+                   multibeam=scenario.multibeam.as_known(), inspection=scenario.inspection,
                    frontseat=scenario.frontseat)
 
 

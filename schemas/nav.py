@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pydantic import Field
 
 from schemas.base import Message
@@ -21,6 +23,22 @@ class NavState(Message):
     surge_mps: float = Field(description="forward speed through the water, m/s")
     depth_rate_mps: float = Field(description="d(depth)/dt, positive diving, m/s")
     yaw_rate_rps: float = Field(default=0.0, description="d(heading)/dt, rad/s")
+    velocity_north_mps: float | None = Field(
+        default=None, description="velocity over ground, as the navigation measures it (a DVL's "
+        "bottom track): with a current it is not along the heading, m/s; None: not measured")
+    velocity_east_mps: float | None = Field(default=None, description="as velocity_north_mps")
+    position_sigma_m: float | None = Field(
+        default=None, ge=0, description="the navigation's own stated 1-sigma horizontal "
+        "uncertainty of north_m and east_m, m (it grows with distance travelled); None: not "
+        "stated")
+
+    def course_rad(self) -> float:
+        """Direction of travel over ground, clockwise from north: the heading when no velocity
+        over ground is measured."""
+        vn, ve = self.velocity_north_mps, self.velocity_east_mps
+        if vn is None or ve is None or math.hypot(vn, ve) < 1e-3:
+            return self.heading_rad
+        return math.atan2(ve, vn) % (2 * math.pi)
 
 
 class Setpoint(Message):
@@ -34,3 +52,15 @@ class Setpoint(Message):
     nav_t_s: float | None = Field(
         default=None, ge=0, description="mission time of the navigation it answers, s: the "
         "simulated frontseat steps in lockstep with the backseat's answers; None: not known")
+
+
+class DriftEstimate(Message):
+    """The backseat's estimate of how far its navigation has drifted since the survey: what
+    the survey placed at p is now at p + shift_m in the navigation frame. From targets seen
+    again (the mission handler publishes it; the detector files new soundings back into the
+    survey's frame with it)."""
+
+    t_s: float = Field(ge=0, description="mission time of the estimate, s")
+    shift_m: tuple[float, float] = Field(description="[north, east], m")
+    sigma_m: float = Field(ge=0, description="1-sigma of each component, m")
+    updates: int = Field(ge=0, description="targets seen again that went into it")

@@ -23,6 +23,18 @@ class Handover(Model):
     met: bool
 
 
+class ReportRelocation(Model):
+    """Before an inspection pass, where the swath saw the target again."""
+
+    t: float = Field(description="mission time it was looked for, s")
+    seen: bool = Field(description="false: not seen again where it should be; the pass was "
+                       "flown where the drift estimate put it")
+    shift: NorthEast | None = Field(description="[north, east] m from where the survey found "
+                                    "it to where it was seen again (the navigation's drift)")
+    pass_center: NorthEast = Field(description="[north, east] the pass was flown over, m")
+    reason: str = ""
+
+
 class ReportTarget(Model):
     id: int
     center: NorthEast
@@ -32,6 +44,9 @@ class ReportTarget(Model):
     points: int
     found_t: float | None = Field(default=None, description="s, mission time it was first found")
     found_in: Literal["survey", "fill", "inspection"] | None = None
+    relocation: ReportRelocation | None = Field(
+        default=None, description="the target looked for again before its pass (only when the "
+        "navigation states an uncertainty); None: its pass was flown where it was found")
 
 
 class ReportGap(Model):
@@ -82,11 +97,22 @@ class Timings(Model):
 
 
 class Following(Model):
-    """How closely the follower kept to its paths (an addition to design 4.3)."""
+    """How closely the follower kept to its paths (an addition to design 4.3), measured in the
+    vehicle's own navigation frame, where its paths are: sideways of the path, whatever way
+    the vehicle points (in a current it crabs)."""
 
     cross_track_rms_m: float
     cross_track_max_m: float
     samples: int
+
+
+class Drift(Model):
+    """The backseat's estimate of its navigation's drift since the survey, at the mission's end
+    (an addition to design 4.3)."""
+
+    shift: NorthEast = Field(description="[north, east] m")
+    sigma: float = Field(description="1-sigma of each component, m")
+    updates: int = Field(description="targets seen again that went into it")
 
 
 class ServiceRestart(Model):
@@ -113,6 +139,12 @@ class MissionReport(Model):
     trajectory: list[tuple[float, float, float, float, float | None, float]] = Field(
         description="[[t, north, east, depth, altitude, heading_deg], ...], at least 1 Hz"
     )
+    navigation: list[tuple[float, float, float]] = Field(
+        default_factory=list, description="[[t, north, east], ...] at the trajectory's times: "
+        "where the vehicle believed it was")
+    trajectory_source: Literal["truth", "estimate"] = Field(
+        "truth", description="truth: the simulator's own; estimate: a frontseat that knows no "
+        "truth (DUNE), whose trajectory is its navigation")
     coverage: Coverage
     limits: FlownLimits | None = Field(
         description="from the frontseat's own record; None when it left none")
@@ -120,3 +152,4 @@ class MissionReport(Model):
     restarts: list[ServiceRestart] = Field(default_factory=list)
     timeline: list[TimelineEntry]
     following: Following | None = None
+    drift: Drift | None = None

@@ -8,6 +8,7 @@ refused with a message that names the field.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 import numpy as np
@@ -119,6 +120,68 @@ class MultibeamSpec(Model):
     max_range: PositiveFloat = Field(150.0, description="m")
     rate: PositiveFloat = Field(2.0, description="pings per second")
     noise: NonNegativeFloat = Field(0.05, description="range noise std, m")
+    outliers: float = Field(
+        0.0, ge=0.0, le=0.5, description="fraction of soundings that are spikes: a return from "
+        "anywhere along the beam (fish, bubbles, multipath), not from the seabed")
+    sound_speed_error: float = Field(
+        0.0, ge=-100.0, le=100.0, description="m/s: the sound speed used to steer the beams and "
+        "turn ranges into positions is off by this much (the outer beams curl: a smile)")
+
+    def as_known(self) -> MultibeamSpec:
+        """The sonar as the backseat knows it: its artefacts are the water's, not settings."""
+        return self.model_copy(update={"outliers": 0.0, "sound_speed_error": 0.0})
+
+
+class Tide(Model):
+    """A tidal stream: A sin(2 pi t / period) along a heading, t in mission seconds."""
+
+    amplitude: NonNegativeFloat = Field(0.0, description="m/s")
+    period: PositiveFloat = Field(44712.0, description="s; the lunar M2 tide is 12.42 h")
+    heading: float = Field(0.0, description="degrees, clockwise from north, where it sets "
+                           "while the sine is positive")
+
+
+class Ocean(Model):
+    """The water the vehicle moves through: a current, the same at all depths."""
+
+    current: NorthEast = Field((0.0, 0.0), description="[north, east] m/s, steady")
+    tide: Tide | None = None
+
+    @property
+    def still(self) -> bool:
+        return self.current == (0.0, 0.0) and (self.tide is None or self.tide.amplitude == 0.0)
+
+    def strongest_mps(self) -> float:
+        """The most the water ever sets the vehicle, m/s."""
+        return math.hypot(*self.current) + (self.tide.amplitude if self.tide else 0.0)
+
+    def current_at(self, t_s: float) -> NorthEast:
+        """[north, east] m/s at mission time t_s."""
+        n, e = self.current
+        if self.tide is not None and self.tide.amplitude:
+            a = self.tide.amplitude * math.sin(2.0 * math.pi * t_s / self.tide.period)
+            h = math.radians(self.tide.heading)
+            n, e = n + a * math.cos(h), e + a * math.sin(h)
+        return (n, e)
+
+
+class Navigation(Model):
+    """The vehicle's own position estimate (a DVL-aided INS), not the truth: it dead-reckons the
+    velocity over ground it measures."""
+
+    velocity_scale_error: float = Field(
+        0.0, ge=-0.1, le=0.1, description="fraction: the speed over ground it integrates reads "
+        "this much high (negative: low)")
+    heading_bias: float = Field(
+        0.0, ge=-10.0, le=10.0, description="degrees: the heading it steers and dead-reckons "
+        "with is off by this much")
+    random_walk: NonNegativeFloat = Field(
+        0.0, le=5.0, description="m/sqrt(s): white velocity noise integrated into position")
+
+    @property
+    def perfect(self) -> bool:
+        return (self.velocity_scale_error == 0.0 and self.heading_bias == 0.0
+                and self.random_walk == 0.0)
 
 
 class FrontseatSpec(Model):
@@ -149,6 +212,17 @@ class Scenario(Model):
     multibeam: MultibeamSpec = Field(default_factory=MultibeamSpec)
     frontseat: FrontseatSpec = Field(default_factory=FrontseatSpec)
     inspection: Inspection = Field(default_factory=Inspection)
+    ocean: Ocean = Field(default_factory=Ocean)
+    navigation: Navigation = Field(default_factory=Navigation)
+
+    @model_validator(mode="after")
+    def _water_lets_it_steer(self) -> Scenario:
+        strongest = self.ocean.strongest_mps()
+        if strongest >= 0.8 * self.vehicle.speed:
+            raise ValueError(
+                f"ocean: the current reaches {strongest:.2f} m/s, too close to vehicle.speed "
+                f"{self.vehicle.speed} m/s for the vehicle to hold a line (keep it below 80 %)")
+        return self
 
     @model_validator(mode="after")
     def _survey_depth_fits(self) -> Scenario:

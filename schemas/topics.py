@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport, DetectRequest
+from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, SurveyPlan
 from schemas.mission import MissionStatus
 from schemas.multibeam import MultibeamPing
-from schemas.nav import NavState, Setpoint
+from schemas.nav import DriftEstimate, NavState, Setpoint
 from schemas.planning import FollowPath, PathProgress, PlanReply, PlanRequest
 from schemas.query import QueryError
 
@@ -74,6 +74,11 @@ MISSION_STATUS = Topic(
     "mission_status", "auv/{vehicle}/mission/status", "phase and subareas done",
     MissionStatus, Policy.LATEST, capacity=1, retained=1,
 )
+DRIFT = Topic(
+    "drift", "auv/{vehicle}/mission/drift",
+    "the navigation's drift since the survey, as targets seen again show it",
+    DriftEstimate, Policy.LATEST, capacity=1, retained=1,
+)
 
 PLAN = QueryTopic(
     "plan", "auv/{vehicle}/planner/plan", "start-to-goal path planning",
@@ -85,7 +90,7 @@ TOPICS: dict[str, Topic] = {
     for t in (
         CLOCK, NAV, SETPOINT, FRONTSEAT_STATUS, FRONTSEAT_EVENT, FRONTSEAT_COMMAND, SURVEY_PLAN,
         MULTIBEAM,
-        DETECTION, BATHYMETRY, FOLLOW_PATH, PATH_PROGRESS, MISSION_STATUS, HEALTH, LOG,
+        DETECTION, BATHYMETRY, FOLLOW_PATH, PATH_PROGRESS, MISSION_STATUS, DRIFT, HEALTH, LOG,
         COMPUTE,
     )
 }
@@ -94,7 +99,13 @@ DETECT = QueryTopic(
     DetectRequest, DetectionReport,
 )
 
-QUERIES: dict[str, QueryTopic] = {q.name: q for q in (PLAN, DETECT)}
+RELOCATE = QueryTopic(
+    "relocate", "auv/{vehicle}/detector/relocate",
+    "find a target again in the newest soundings, in today's navigation frame",
+    RelocateRequest, Relocation,
+)
+
+QUERIES: dict[str, QueryTopic] = {q.name: q for q in (PLAN, DETECT, RELOCATE)}
 
 
 def message_types() -> list[type[Message]]:

@@ -10,7 +10,14 @@ from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
 from schemas.clock import ClockTick
 from schemas.compute import ComputeState
-from schemas.detection import CoverageGap, DetectedTarget, DetectionReport, DetectRequest
+from schemas.detection import (
+    CoverageGap,
+    DetectedTarget,
+    DetectionReport,
+    DetectRequest,
+    RelocateRequest,
+    Relocation,
+)
 from schemas.frontseat import (
     FrontseatCommand,
     FrontseatEvent,
@@ -23,7 +30,7 @@ from schemas.health import Health, TopicCounters
 from schemas.log import LogRecord
 from schemas.mission import MissionStatus, Phase
 from schemas.multibeam import MultibeamPing
-from schemas.nav import NavState, Setpoint
+from schemas.nav import DriftEstimate, NavState, Setpoint
 from schemas.planning import (
     FollowPath,
     Obstacle,
@@ -52,6 +59,7 @@ EXAMPLES: dict[type[Message], Callable[[], Message]] = {
     NavState: lambda: NavState(
         t_s=3.5, north_m=-12.25, east_m=400.5, depth_m=10.1, altitude_m=34.9,
         heading_rad=1.25, surge_mps=1.49, depth_rate_mps=-0.05, yaw_rate_rps=0.01,
+        velocity_north_mps=0.5, velocity_east_mps=1.5, position_sigma_m=2.25,
     ),
     Setpoint: lambda: Setpoint(t_s=8.0, heading_rad=3.0, depth_m=12.0, surge_mps=1.5,
                                source="follower"),
@@ -86,6 +94,13 @@ EXAMPLES: dict[type[Message], Callable[[], Message]] = {
         detect_s=0.4,
     ),
     DetectRequest: lambda: DetectRequest(t_s=1309.5, during="fill", label="fill:0"),
+    RelocateRequest: lambda: RelocateRequest(
+        t_s=2210.0, target_id=3, expected_m=(121.5, 178.25), search_radius_m=18.0,
+        size_m=(14.0, 12.0, 3.0), yaw_rad=0.52, since_t_s=2150.0),
+    Relocation: lambda: Relocation(t_s=2209.5, target_id=3, seen=True, center_m=(122.75, 177.5),
+                                   top_depth_m=41.5, points=812),
+    DriftEstimate: lambda: DriftEstimate(t_s=2210.5, shift_m=(1.25, -0.5), sigma_m=0.75,
+                                         updates=2),
     BathymetryModel: lambda: _BATHY,
     PlanRequest: lambda: PlanRequest(
         request_id="r-1", start=Pose(north_m=0, east_m=0, depth_m=10, heading_rad=0),
