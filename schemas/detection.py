@@ -63,6 +63,10 @@ class DetectRequest(Message):
     during: Literal["fill", "inspection"] = Field(
         description="what the soundings since the last report were flown for")
     label: str = Field(default="", max_length=128, description="the subarea just flown")
+    drift_shift_m: NorthEast | None = Field(
+        None, description="the navigation's drift since the survey, as the backseat estimates "
+        "it: the new soundings are filed back into the survey's frame by taking it off; None: "
+        "filed as they came")
 
 
 class RelocateRequest(Message):

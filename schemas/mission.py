@@ -9,6 +9,7 @@ from pydantic import Field
 
 from schemas.base import Message, Model
 from schemas.detection import DetectionReport
+from schemas.nav import RelocationOutcome
 from schemas.scenario import FrontseatSpec, Inspection, MultibeamSpec, Scenario, Survey, VehicleSpec
 
 
@@ -64,12 +65,31 @@ class SubareaState(Model):
     """One inspection pass or gap fill, and how far the mission has got with it."""
 
     label: str
-    kind: Literal["inspect", "fill"]
+    kind: Literal["inspect", "fill", "sight"] = Field(
+        description="sight: a line beside a target, so the swath sees it again before its "
+        "pass (when the navigation drifts)")
     ref_id: int
     lines: list[tuple[Point3, Point3]] = Field(description="straight lines to fly, in order")
     status: Literal["pending", "planned", "done", "skipped"] = "pending"
     reason: str = ""
     path_ids: list[str] = Field(default_factory=list, description="the follower paths of it")
+    shift_m: tuple[float, float] = Field(
+        (0.0, 0.0), description="the drift estimate its lines are aimed with, m")
+    awaits_sighting: bool = Field(
+        False, description="an inspection not planned until its sighting says where the target "
+        "is now")
+
+
+class DriftState(Model):
+    """The backseat's estimate of its navigation's drift since the survey (a Kalman filter on
+    a shift, the same for both axes' variance), with what went into it."""
+
+    shift_m: tuple[float, float] = (0.0, 0.0)
+    variance_m2: float = Field(0.0, ge=0, description="of each component, m^2")
+    nav_variance_m2: float = Field(0.0, ge=0, description="the navigation's stated variance "
+                                   "when last predicted, m^2")
+    updates: int = Field(0, ge=0)
+    relocations: list[RelocationOutcome] = Field(default_factory=list)
 
 
 class MissionCheckpoint(Model):
@@ -83,6 +103,8 @@ class MissionCheckpoint(Model):
     restarts: int = Field(default=0, ge=0, description="times the handler resumed from it")
     unfinished: list[str] = Field(default_factory=list,
                                   description="what it could not do, and why")
+    drift: DriftState | None = Field(None, description="None: the navigation states no "
+                                     "uncertainty worth looking again for")
 
 
 class MissionSetup(Model):

@@ -18,6 +18,9 @@ class MultibeamPing(Message):
     depth_m: float
     heading_rad: float
     beams: int = Field(gt=0, description="beams fired, returns or not")
+    position_sigma_m: float | None = Field(
+        None, ge=0, description="the navigation's stated 1-sigma horizontal uncertainty at the "
+        "ping, m; None: not stated")
     soundings: Array("<f4", None, 3) = Field(  # type: ignore[valid-type]
         description="(N, 3) [north, east, depth] of each return, m"
     )

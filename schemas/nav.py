@@ -6,7 +6,7 @@ import math
 
 from pydantic import Field
 
-from schemas.base import Message
+from schemas.base import Message, Model
 
 
 class NavState(Message):
@@ -54,6 +54,19 @@ class Setpoint(Message):
         "simulated frontseat steps in lockstep with the backseat's answers; None: not known")
 
 
+class RelocationOutcome(Model):
+    """One target looked for again before its pass, and where the pass went."""
+
+    target_id: int = Field(ge=0)
+    t_s: float = Field(ge=0, description="mission time of the answer, s")
+    seen: bool = Field(description="false: not seen again; the pass went where the drift "
+                       "estimate put the target")
+    shift_m: tuple[float, float] | None = Field(
+        None, description="[north, east] from where the survey found it to where it was seen")
+    pass_center_m: tuple[float, float] = Field(description="[north, east] the pass is over, m")
+    reason: str = Field("", max_length=300)
+
+
 class DriftEstimate(Message):
     """The backseat's estimate of how far its navigation has drifted since the survey: what
     the survey placed at p is now at p + shift_m in the navigation frame. From targets seen
@@ -64,3 +77,5 @@ class DriftEstimate(Message):
     shift_m: tuple[float, float] = Field(description="[north, east], m")
     sigma_m: float = Field(ge=0, description="1-sigma of each component, m")
     updates: int = Field(ge=0, description="targets seen again that went into it")
+    relocations: list[RelocationOutcome] = Field(
+        default_factory=list, description="every target looked for again so far, in order")

@@ -101,8 +101,9 @@ class FollowPath(Message):
     path: Route
     mode: Literal["replace", "append"] = "append"
     label: str = Field(default="", max_length=128, description="e.g. inspect:0, fill:2")
-    kind: Literal["hold", "transit", "inspect", "fill"] = Field(
-        default="transit", description="hold: straight on while a plan is being made"
+    kind: Literal["hold", "transit", "inspect", "fill", "sight"] = Field(
+        default="transit", description="hold: straight on while a plan is being made; sight: "
+        "beside a target, so the swath sees it again before its pass"
     )
     ref_id: int | None = Field(default=None, description="the target's or gap's id")
     planning_s: float = Field(default=0.0, ge=0, description="wall time the plan took, s")

@@ -62,6 +62,9 @@ class ReportGap(Model):
 class PlanEntry(Model):
     kind: Literal["transit", "inspect", "fill"]
     target_or_gap_id: int | None
+    purpose: Literal["sight"] | None = Field(
+        None, description="sight: a transit beside the target, flown so the swath sees it again "
+        "before its pass (an addition to design 4.3)")
     planning_s: float
     length_m: float
     path: list[tuple[float, float, float]] = Field(description="[[n, e, depth], ...]")

@@ -197,7 +197,8 @@ class MissionListener:
         # The gaps the survey left: what the backseat set out to fill.
         first = self.survey_detection or det
         gaps = [ReportGap.of(g) for g in (first.gaps if first else [])]
-        plan = [PlanEntry(kind="transit" if p.kind == "hold" else p.kind,
+        plan = [PlanEntry(kind="transit" if p.kind in ("hold", "sight") else p.kind,
+                          purpose="sight" if p.kind == "sight" else None,
                           target_or_gap_id=p.ref_id, planning_s=round(p.planning_s, 4),
                           length_m=round(p.path.length_m, 2),
                           path=[tuple(round(float(v), 2) for v in pt) for pt in p.path.points])

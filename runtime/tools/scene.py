@@ -120,7 +120,8 @@ GAP_COLOUR = rgba(1.0, 0.15, 0.15, 1.0)
 TRACK_COLOUR = rgba(1.0, 1.0, 1.0, 1.0)
 VEHICLE_COLOUR = rgba(1.0, 0.85, 0.0, 1.0)
 PATH_COLOURS = {"hold": rgba(0.7, 0.7, 0.7), "transit": rgba(0.3, 0.6, 1.0),
-                "inspect": rgba(1.0, 0.4, 0.1), "fill": rgba(0.2, 0.9, 0.4)}
+                "inspect": rgba(1.0, 0.4, 0.1), "fill": rgba(0.2, 0.9, 0.4),
+                "sight": rgba(0.9, 0.8, 0.2)}
 # Shallow to deep: yellow, green, cyan, blue, navy.
 DEPTH_RAMP = np.array([[1.0, 0.9, 0.3], [0.3, 0.8, 0.4], [0.2, 0.7, 0.8], [0.2, 0.35, 0.85],
                        [0.1, 0.1, 0.4]])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -26,12 +27,13 @@ from runtime.bus import Subscription
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
-from schemas.detection import DetectionReport, DetectRequest
+from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing
-from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM
+from schemas.topics import BATHYMETRY, DETECT, DETECTION, FRONTSEAT_EVENT, MULTIBEAM, RELOCATE
 from services.detector.detection import Detection, Findings
+from services.detector.relocate import relocate
 from services.detector.soundings import PingBuffer
 from services.detector.spool import Replay, Spool
 
@@ -39,6 +41,11 @@ BATCH_WALL_S = 0.2  # pings wait at most this long before going to the worker
 BATCH_SOUNDINGS = 50_000  # or until this many are waiting
 BATCH_POLL_WALL_S = 0.05
 UNSURE_PINGS = 4  # the newest pings, which may follow the survey's end, wait for its news
+# Pings whose navigation states more than this (1-sigma, m) drift: after the survey, their
+# soundings wait for a report, to be filed back into the survey's frame with the drift the
+# backseat has measured by then (the mission handler's threshold for sighting targets again).
+DRIFTING_SIGMA_M = 0.5
+RECENT_MISSION_S = 900.0  # the raw pings kept for finding a target again: its approach
 
 _detection: Detection | None = None  # the worker process's own, for the whole mission
 
@@ -62,6 +69,18 @@ def _feed(soundings: np.ndarray, report: bool) -> Findings | None:
     _detection.add(soundings)
     result = _detection.update()
     return result if report else None
+
+
+def _relocate(soundings: np.ndarray, request: RelocateRequest, spec: MissionSpec,
+              seed: int) -> Relocation:
+    """In the worker: the target of the request, found again in these soundings alone."""
+    ins = spec.inspection
+    seen = relocate(soundings, request.expected_m, request.search_radius_m, request.size_m,
+                    cell_m=ins.gap_cell, min_target_height_m=ins.min_target_height,
+                    ping_spacing_m=spec.vehicle.speed / spec.multibeam.rate, seed=seed)
+    return Relocation(t_s=request.t_s, target_id=request.target_id, seen=seen.seen,
+                      center_m=seen.center_ne_m, top_depth_m=seen.top_depth_m,
+                      points=seen.points, reason=seen.reason[:300])
 
 
 def _ids() -> dict:
@@ -98,7 +117,7 @@ class Detector(Service):
     name = "detector"
     Params = DetectorParams
     reads = (MULTIBEAM, FRONTSEAT_EVENT)
-    writes = (DETECTION, BATHYMETRY, DETECT)
+    writes = (DETECTION, BATHYMETRY, DETECT, RELOCATE)
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
@@ -116,10 +135,13 @@ class Detector(Service):
         self.heard_t_s = 0.0
         self.surveyed = asyncio.Event()
         self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
+        self.recent: deque[tuple[float, np.ndarray]] = deque()  # (t_s, soundings) as placed
+        self.drifting = False  # the newest ping's navigation drifts (DRIFTING_SIGMA_M)
         self.lock = asyncio.Lock()  # one feed at a time, in order
         pings = self.ctx.subscribe(MULTIBEAM)
         events = self.ctx.subscribe(FRONTSEAT_EVENT)
         queries = self.ctx.queryable(DETECT)
+        relocations = self.ctx.queryable(RELOCATE)
         async with self.ctx.worker_pool(1, warm_up=_warm_up) as pool:
             self.pool = pool
             await pool.warmed()
@@ -137,6 +159,7 @@ class Detector(Service):
             self.ctx.ready()
             try:
                 await run_with_daemons(queries.serve(self._on_query, concurrency=1),
+                                       relocations.serve(self._on_relocate, concurrency=1),
                                        self._survey_end(events), pings.feed(self._on_ping),
                                        self._stream())
             finally:
@@ -157,7 +180,7 @@ class Detector(Service):
                 seq, rows = rec
                 self.buffer.keep(seq, rows)
             elif kind == "F":
-                since.append(self.buffer.take(rec["up_to"]))
+                since.append(_filed(self.buffer.take(rec["up_to"]), rec.get("shift")))
             else:
                 reported += since
                 since = []
@@ -178,17 +201,20 @@ class Detector(Service):
                       surveyed=self.surveyed.is_set(), torn_bytes=replay.torn_bytes,
                       took_s=round(time.perf_counter() - started, 3))
 
-    async def _fed(self, up_to_seq: int | None, report: bool) -> Findings | None:
+    async def _fed(self, up_to_seq: int | None, report: bool,
+                   shift_m: tuple[float, float] | None = None) -> Findings | None:
         """One update of the worker's detection, spooled first (a restart makes it again). A
-        report is waited for; an update without one is background work."""
-        batch = self.buffer.take(up_to_seq)
+        report is waited for; an update without one is background work. `shift_m`: the
+        drift the soundings are filed back into the survey's frame by."""
+        batch = _filed(self.buffer.take(up_to_seq), shift_m)
         if self.spool is not None:
-            self.spool.feed(up_to_seq, report)
+            self.spool.feed(up_to_seq, report, shift_m)
         return await self.pool.run(_feed, batch, report, background=not report)
 
     def _on_ping(self, ping: MultibeamPing) -> None:
         taken = self.buffer.add(ping)
         if taken.kept:
+            self._keep_recent(ping)
             self.heard_t_s = max(self.heard_t_s, ping.t_s)
             if self.spool is not None:
                 self.spool.ping(ping.seq, ping.soundings)
@@ -213,9 +239,34 @@ class Detector(Service):
             async with self.lock:
                 if self._survey_pending():
                     continue  # its end came while the lock was taken
+                if self.surveyed.is_set() and self.drifting:
+                    continue  # filed at the next report, with the drift measured by then
                 cut = None if self.surveyed.is_set() else self.buffer.last_seq - UNSURE_PINGS
                 if self.buffer.waiting_up_to(cut):
                     await self._fed(cut, False)
+
+    def _keep_recent(self, ping: MultibeamPing) -> None:
+        self.drifting = (ping.position_sigma_m or 0.0) > DRIFTING_SIGMA_M
+        if not self.drifting:
+            return  # no target needs finding again
+        self.recent.append((ping.t_s, ping.soundings))
+        while self.recent and self.recent[0][0] < ping.t_s - RECENT_MISSION_S:
+            self.recent.popleft()
+
+    async def _on_relocate(self, request: RelocateRequest) -> Relocation:
+        await self.surveyed.wait()
+        rows = [s for t, s in self.recent if t >= request.since_t_s]
+        soundings = np.concatenate(rows) if rows else np.zeros((0, 3), np.float32)
+        started = time.perf_counter()
+        found = await self.pool.run(_relocate, soundings, request, self.params.mission,
+                                    self.params.seed)
+        self.log.info("relocated", target=request.target_id, seen=found.seen,
+                      center_m=None if found.center_m is None
+                      else [round(v, 2) for v in found.center_m],
+                      expected_m=[round(v, 2) for v in request.expected_m],
+                      soundings=len(soundings), points=found.points, reason=found.reason,
+                      took_s=round(time.perf_counter() - started, 3))
+        return found
 
     async def _batch_due(self) -> None:
         """Sleep until a batch is due: every BATCH_WALL_S, sooner when it is big. Polled, as
@@ -262,13 +313,15 @@ class Detector(Service):
 
     async def _on_query(self, request: DetectRequest) -> DetectionReport:
         await self.surveyed.wait()
-        return await self._report(request.during, None, time.perf_counter(), request.label)
+        return await self._report(request.during, None, time.perf_counter(), request.label,
+                                  request.drift_shift_m)
 
     async def _report(self, during: str, up_to_seq: int | None, since: float,
-                      label: str = "") -> DetectionReport:
+                      label: str = "",
+                      shift_m: tuple[float, float] | None = None) -> DetectionReport:
         async with self.lock:
             started = time.perf_counter()
-            result = await self._fed(up_to_seq, True)
+            result = await self._fed(up_to_seq, True, shift_m)
             assert result is not None
             detect_s = time.perf_counter() - started
             t = max(self.ctx.clock.now(), self.heard_t_s)
@@ -295,6 +348,13 @@ class Detector(Service):
                            f"{len(report.gaps)} gaps from {result.soundings} soundings, "
                            f"{self.buffer.refused} refused")
         return report
+
+
+def _filed(batch: np.ndarray, shift_m: tuple[float, float] | list[float] | None) -> np.ndarray:
+    """Soundings placed in today's navigation frame, back in the survey's."""
+    if shift_m is None or not len(batch):
+        return batch
+    return batch - np.array([shift_m[0], shift_m[1], 0.0], dtype=batch.dtype)
 
 
 def to_message(result: Findings, t_s: float, cell_m: float, detect_s: float, seq: int = 0,

@@ -76,8 +76,12 @@ class Spool:
         rows = np.ascontiguousarray(soundings, dtype=np.float32)
         self._append(b"P", _SEQ.pack(seq) + rows.tobytes())
 
-    def feed(self, up_to_seq: int | None, report: bool) -> None:
-        self._append(b"F", json.dumps({"up_to": up_to_seq, "report": report}).encode())
+    def feed(self, up_to_seq: int | None, report: bool,
+             shift_m: tuple[float, float] | None = None) -> None:
+        rec: dict = {"up_to": up_to_seq, "report": report}
+        if shift_m is not None:
+            rec["shift"] = list(shift_m)  # filed back into the survey's frame by this
+        self._append(b"F", json.dumps(rec).encode())
 
     def report(self, seq: int, t_s: float, during: str, new_ids: list[int],
                ids: dict | None = None) -> None:

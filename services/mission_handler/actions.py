@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from schemas.detection import DetectRequest
+from schemas.detection import DetectRequest, RelocateRequest
 from schemas.frontseat import FrontseatCommand, FrontseatStatus
 from schemas.mission import MissionCheckpoint
-from schemas.nav import NavState
+from schemas.nav import DriftEstimate, NavState
 from schemas.planning import FollowPath, PlanRequest
 
 
@@ -46,11 +46,22 @@ class AskDetector:
 
 
 @dataclass(frozen=True)
+class AskRelocate:
+    request: RelocateRequest
+
+
+@dataclass(frozen=True)
+class PublishDrift:
+    message: DriftEstimate
+
+
+@dataclass(frozen=True)
 class SaveCheckpoint:
     state: MissionCheckpoint
 
 
-Action = SendPath | SendCommand | AskPlanner | AskDetector | SaveCheckpoint
+Action = (SendPath | SendCommand | AskPlanner | AskDetector | AskRelocate | PublishDrift
+          | SaveCheckpoint)
 
 
 class Outbox:

@@ -17,7 +17,7 @@ from typing import Any
 import structlog
 
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport
+from schemas.detection import DetectionReport, Relocation
 from schemas.frontseat import FrontseatCommand, FrontseatEvent
 from schemas.mission import MissionCheckpoint, MissionStatus, Phase
 from schemas.planning import PathProgress, PlanReply, Pose
@@ -30,6 +30,7 @@ from services.mission_handler.params import HandlerParams
 from services.mission_handler.path_ahead import PathAhead, handover_pose
 from services.mission_handler.plan_queue import PlanQueue
 from services.mission_handler.problem import limits
+from services.mission_handler.relocation import Relocations
 from services.mission_handler.stage import Stage
 from services.mission_handler.survey_detection import SurveyDetection, no_detection
 from services.mission_handler.tour import Tour
@@ -57,6 +58,7 @@ class MissionCore:
         self.control = Control(self.ahead, self.follower, self.tour, self.out, log)
         self.plans = PlanQueue(params, self.ahead, self.tour, ids, self.out, log)
         self.detects = DetectQueue(params.service_wait_s, log)
+        self.sightings = Relocations(params, state, self.out, log)
         self.survey = SurveyDetection(state.detection)
         self.handover_pose: Pose | None = None  # the vehicle, as the handover event says
         self._steps: dict[Stage, Callable[[Now], Stage | None]] = {
@@ -131,6 +133,12 @@ class MissionCore:
         self.plans.failed(request_id, reason, detail, now)
         return self._advance(now)
 
+    def on_relocated(self, target_id: int, found: Relocation | None, reason: str,
+                     now: Now) -> list[Action]:
+        """The detector's answer to where a target is now (None: the query failed)."""
+        self.sightings.answered(target_id, found, reason, now)
+        return self._advance(now)
+
     def on_tick(self, now: Now) -> list[Action]:
         """Now and then: for what waits on wall time or on navigation."""
         return self._advance(now)
@@ -139,6 +147,7 @@ class MissionCore:
 
     def _advance(self, now: Now) -> list[Action]:
         if self.stage not in (Stage.WAITING, Stage.DONE):
+            self.sightings.predict(now.nav)
             self.control.ask(now)
             while self.stage in self._steps and (after := self._steps[self.stage](now)):
                 self._enter(after)
@@ -167,7 +176,7 @@ class MissionCore:
     def _await_detection(self, now: Now) -> Stage | None:
         survey = self.survey
         if survey.ready(now.wall_s):
-            self._make_subareas(survey.report)
+            self._make_subareas(survey.report, now)
             return Stage.PLANNING
         if survey.report is not None:
             return None  # the bathymetry may be a moment behind
@@ -213,6 +222,10 @@ class MissionCore:
                 sub = self.tour.pending()
                 if sub is None:
                     return True
+                if self.sightings.waiting(sub, now):
+                    self._keep_ahead(now)
+                    return False  # its sighting says where the target is now
+                self.sightings.aim(sub, self.survey.bathymetry)
                 plans.start(sub)
             if plans.next(now, self.survey.bathymetry, self.state.detection):
                 self._mark_done()
@@ -228,11 +241,14 @@ class MissionCore:
 
     # -- what the stages do -------------------------------------------------------------------
 
-    def _make_subareas(self, report: DetectionReport) -> None:
+    def _make_subareas(self, report: DetectionReport, now: Now) -> None:
         t = self.ahead.tail
         here = (t.north_m, t.east_m, t.depth_m) if t else None
         self.tour.make(report, self.survey.bathymetry, here, climb_slope=limits(
             self.params).max_vertical_speed_mps / self.spec.vehicle.speed)
+        self.sightings.begin(now.nav)
+        if here is not None:
+            self.sightings.add_sightings(here[:2])
         self.out.save()
 
     def _keep_ahead(self, now: Now) -> None:
@@ -247,12 +263,14 @@ class MissionCore:
     def _ask_detector(self, now: Now) -> None:
         request = self.detects.ask(now.t_s)
         if request is not None:
-            self.out.put(AskDetector(request))
+            self.out.put(AskDetector(self.sightings.detect_request(request)))
 
     def _mark_done(self) -> None:
         """Subareas flown are done, and the detector looks at each of their passes."""
         if finished := self.tour.mark_done(self.follower.done):
-            self.detects.after(finished)
+            # A sighting's soundings go into the detection after its pass, once the drift
+            # they show files them back into the survey's frame.
+            self.detects.after([s for s in finished if s.kind != "sight"])
             self.out.save()
 
     def _mission_done(self, now: Now) -> None:
@@ -275,7 +293,7 @@ class MissionCore:
             return False
         if not s.subareas or self.plans.asked() or (job is not None and job.absent is not None):
             return True
-        if self.detects.asked is not None:
+        if self.detects.asked is not None or self.sightings.asked is not None:
             return True
         return self.tour.all_planned() and job is None \
             and self.ahead.ahead_s() < FINAL_APPROACH_MISSION_S

@@ -31,3 +31,10 @@ class HandlerParams(Model):
     turn_radius_factor: float = Field(1.1, ge=1.0)
     vertical_speed_factor: float = Field(0.85, gt=0, le=1.0)
     obstacle_margin_m: float = Field(5.0, ge=0)
+    relocate: bool = Field(
+        True, description="when the navigation states an uncertainty: sight each target again "
+        "before its pass, fly the pass where it is seen, and aim what is still to fly with the "
+        "drift that shows (false: every pass and lane where the survey saw it)")
+    relocate_timeout_s: float = Field(
+        10.0, gt=0, description="give up on finding a target again, wall s; its pass is flown "
+        "where the drift estimate puts it")

@@ -19,7 +19,7 @@ from runtime.bus import QueryFailed
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport, DetectRequest
+from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
 from schemas.files import FileError
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionCheckpoint, MissionSetup
@@ -28,6 +28,7 @@ from schemas.topics import (
     BATHYMETRY,
     DETECT,
     DETECTION,
+    DRIFT,
     FOLLOW_PATH,
     FRONTSEAT_COMMAND,
     FRONTSEAT_EVENT,
@@ -36,12 +37,15 @@ from schemas.topics import (
     NAV,
     PATH_PROGRESS,
     PLAN,
+    RELOCATE,
 )
 from services.mission_handler.actions import (
     Action,
     AskDetector,
     AskPlanner,
+    AskRelocate,
     Now,
+    PublishDrift,
     SaveCheckpoint,
     SendCommand,
     SendPath,
@@ -68,6 +72,13 @@ class DetectAnswered:
     reason: str = ""
 
 
+@dataclass(frozen=True)
+class Relocated:
+    target_id: int
+    found: Relocation | None  # None: the query failed, for `reason`
+    reason: str = ""
+
+
 class Tick:
     pass
 
@@ -76,8 +87,8 @@ class MissionHandler(Service):
     name = "mission"
     Params = HandlerParams
     reads = (FRONTSEAT_EVENT, FRONTSEAT_STATUS, NAV, DETECTION, BATHYMETRY, PATH_PROGRESS, PLAN,
-             DETECT)
-    writes = (FOLLOW_PATH, FRONTSEAT_COMMAND, MISSION_STATUS)
+             DETECT, RELOCATE)
+    writes = (FOLLOW_PATH, FRONTSEAT_COMMAND, MISSION_STATUS, DRIFT)
 
     @classmethod
     def mission_params(cls, setup: MissionSetup) -> dict[str, Any]:
@@ -91,6 +102,7 @@ class MissionHandler(Service):
         self.frontseat = ctx.latest(FRONTSEAT_STATUS)
         self.paths = ctx.publisher(FOLLOW_PATH)
         self.commands = ctx.publisher(FRONTSEAT_COMMAND)
+        self.drift = ctx.publisher(DRIFT)
         self.inbox: asyncio.Queue = asyncio.Queue()
         feeds = [ctx.subscribe(t).feed(self.inbox.put_nowait)
                  for t in (FRONTSEAT_EVENT, DETECTION, BATHYMETRY, PATH_PROGRESS)]
@@ -119,6 +131,8 @@ class MissionHandler(Service):
                     actions = core.on_plan_reply(item, now)
                 case DetectAnswered(report, reason):
                     actions = core.on_detect_answered(report, reason, now)
+                case Relocated(target_id, found, reason):
+                    actions = core.on_relocated(target_id, found, reason, now)
                 case FrontseatEvent():
                     actions = core.on_event(item, now)
                 case DetectionReport():
@@ -144,6 +158,10 @@ class MissionHandler(Service):
                     self.queries.create_task(self._ask(request))
                 case AskDetector(request):
                     self.queries.create_task(self._ask_detector(request))
+                case AskRelocate(request):
+                    self.queries.create_task(self._relocate(request))
+                case PublishDrift(message):
+                    self.drift.put(message)
                 case SaveCheckpoint(state):
                     self._save(state)
 
@@ -163,6 +181,16 @@ class MissionHandler(Service):
             self.inbox.put_nowait(DetectAnswered(None, f"{exc.reason}: {exc.detail}"[:300]))
             return
         self.inbox.put_nowait(DetectAnswered(report))
+
+    async def _relocate(self, request: RelocateRequest) -> None:
+        try:
+            found = await self.ctx.query(RELOCATE, request,
+                                         timeout_s=self.params.relocate_timeout_s)
+        except QueryFailed as exc:
+            self.inbox.put_nowait(Relocated(request.target_id, None,
+                                            f"{exc.reason}: {exc.detail}"[:300]))
+            return
+        self.inbox.put_nowait(Relocated(request.target_id, found))
 
     async def _tick(self) -> None:
         while True:

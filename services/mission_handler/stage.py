@@ -51,4 +51,4 @@ def phase(stage: Stage, flying_kind: str | None) -> Phase:
         return Phase.DONE
     if flying_kind is None:
         return Phase.PLANNING
-    return Phase.INSPECTING if flying_kind == "inspect" else Phase.FILLING
+    return Phase.INSPECTING if flying_kind in ("inspect", "sight") else Phase.FILLING

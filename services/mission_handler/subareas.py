@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
+import shapely.affinity
 
 from schemas.bathymetry import BathymetryModel
 from schemas.detection import CoverageGap, DetectedTarget
@@ -24,6 +26,11 @@ Point3 = tuple[float, float, float]
 MIN_DEPTH_M = 1.0  # never plan a pass shallower than this
 LANE_OVERLAP = 0.2  # of the swath width, between neighbouring fill lanes
 EDGE_MARGIN_M = 5.0  # lanes reach this far past a gap's ends
+# A sighting line keeps the target at half the swath's half-width (about 40 degrees off nadir
+# for a 120-degree swath): seen from the side, clear of the outer beams, and runs a little
+# past it so that its far end is seen too.
+SIGHT_SWATH_SHARE = 0.5
+SIGHT_PAST_M = 5.0
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,41 @@ def inspection(target: DetectedTarget, spec: MissionSpec) -> Subarea:
     a = (n - half * dn, e - half * de, depth)
     b = (n + half * dn, e + half * de, depth)
     return Subarea(f"inspect:{target.id}", "inspect", target.id, ((a, b),))
+
+
+def sighting(sub: Subarea, target: DetectedTarget, spec: MissionSpec,
+             toward: tuple[float, float]) -> Subarea:
+    """A line beside an inspection pass, flown the other way before it, so that the swath sees
+    the target again, well inside it, before the pass begins: at the pass's depth, offset to
+    the side nearer `toward` (where the vehicle comes from) by half the swath's half-width
+    there (at most two turn radii: then the turn into the pass is a plain U-turn), from the
+    pass's lead before the target to a little past it."""
+    (a, b), = sub.lines
+    depth = a[2]
+    u = np.array([b[0] - a[0], b[1] - a[1]]) / max(math.dist(a[:2], b[:2]), 1e-9)
+    v = np.array([-u[1], u[0]])
+    centre = np.array(target.center_m)
+    altitude = target.size_m[2] + spec.inspection.target_clearance
+    half_swath = swath_width_m(altitude, spec.multibeam.swath) / 2
+    offset = min(2.0 * spec.vehicle.min_turn_radius, SIGHT_SWATH_SHARE * half_swath)
+    if float((np.asarray(toward) - centre) @ v) < 0:
+        v = -v
+    half = target.size_m[0] / 2
+    start = centre + (half + lead_m(spec)) * u + offset * v
+    end = centre - (half + SIGHT_PAST_M) * u + offset * v
+    line = ((float(start[0]), float(start[1]), depth), (float(end[0]), float(end[1]), depth))
+    return Subarea(f"sight:{target.id}", "sight", target.id, (line,))
+
+
+def aimed_gap(gap: CoverageGap, shift_m: tuple[float, float], widen_m: float) -> CoverageGap:
+    """A gap where the navigation's drift has moved it (`shift_m`), grown on every side by
+    `widen_m`, what the drift may still be off by: lanes over it cover the gap in truth."""
+    poly = shapely.Polygon(gap.polygon_m)
+    poly = shapely.affinity.translate(poly, shift_m[0], shift_m[1])
+    if widen_m > 0:
+        poly = poly.buffer(widen_m, join_style="mitre")
+    ring = [(float(n), float(e)) for n, e in poly.exterior.coords[:-1]]
+    return gap.model_copy(update={"polygon_m": ring, "area_m2": float(poly.area)})
 
 
 def swath_width_m(altitude_m: float, swath_deg: float) -> float:
