@@ -18,16 +18,18 @@ from runtime.mission.coverage import CoverageGrid
 from schemas.detection import DetectionReport
 from schemas.frontseat import FrontseatEvent, FrontseatStatus, Mode
 from schemas.mission import MissionStatus, Phase
-from schemas.nav import NavState
+from schemas.nav import DriftEstimate, NavState
 from schemas.planning import FollowPath
 from schemas.report import (
     Coverage,
+    Drift,
     FlownLimits,
     Following,
     Handover,
     MissionReport,
     PlanEntry,
     ReportGap,
+    ReportRelocation,
     ReportTarget,
     ServiceRestart,
     Timings,
@@ -36,6 +38,7 @@ from schemas.scenario import Scenario
 from schemas.timeline import TimelineEntry
 from schemas.topics import (
     DETECTION,
+    DRIFT,
     FOLLOW_PATH,
     FRONTSEAT_EVENT,
     FRONTSEAT_STATUS,
@@ -63,6 +66,7 @@ class MissionListener:
     nav: NavState | None = None
     pings: int = 0
     cross_track: list[float] = field(default_factory=list)
+    drift: DriftEstimate | None = None  # the backseat's latest, when its navigation drifts
 
     def __post_init__(self) -> None:
         ins = self.scenario.inspection
@@ -82,6 +86,7 @@ class MissionListener:
             "paths": self.bus.subscribe(FOLLOW_PATH),
             "mission": self.bus.subscribe(MISSION_STATUS),
             "progress": self.bus.subscribe(PATH_PROGRESS),
+            "drift": self.bus.subscribe(DRIFT),
         }
         # Announced once subscribed: the frontseat dives only after this.
         self.presence = self.bus.declare_presence(PRESENCE)
@@ -94,6 +99,7 @@ class MissionListener:
             tg.create_task(subs["paths"].feed(self.paths.append))
             tg.create_task(subs["mission"].feed(lambda m: setattr(self, "mission", m)))
             tg.create_task(subs["progress"].feed(self._on_progress))
+            tg.create_task(subs["drift"].feed(lambda m: setattr(self, "drift", m)))
 
     def _on_nav(self, nav: NavState) -> None:
         self.nav = nav  # for the progress line only: the track is the frontseat's record
@@ -192,7 +198,8 @@ class MissionListener:
         targets = [ReportTarget(id=t.id, center=t.center_m, size=t.size_m,
                                 yaw=round(math.degrees(t.yaw_rad) % 180.0, 2),
                                 top_depth=t.top_depth_m, points=t.points,
-                                found_t=round(t.found_t_s, 2), found_in=t.found_in)
+                                found_t=round(t.found_t_s, 2), found_in=t.found_in,
+                                relocation=self._relocation(t.id))
                    for t in (det.targets if det else [])]
         # The gaps the survey left: what the backseat set out to fill.
         first = self.survey_detection or det
@@ -228,4 +235,19 @@ class MissionListener:
                                                   / len(self.cross_track)), 3),
                 cross_track_max_m=round(max(abs(c) for c in self.cross_track), 3),
                 samples=len(self.cross_track)) if self.cross_track else None,
+            drift=Drift(shift=tuple(round(v, 3) for v in self.drift.shift_m),
+                        sigma=round(self.drift.sigma_m, 3), updates=self.drift.updates)
+            if self.drift else None,
         )
+
+    def _relocation(self, target_id: int) -> ReportRelocation | None:
+        """The last time the backseat looked for this target again, if it did."""
+        found = [r for r in (self.drift.relocations if self.drift else [])
+                 if r.target_id == target_id]
+        if not found:
+            return None
+        r = found[-1]
+        return ReportRelocation(
+            t=round(r.t_s, 2), seen=r.seen, reason=r.reason,
+            shift=None if r.shift_m is None else tuple(round(v, 3) for v in r.shift_m),
+            pass_center=tuple(round(v, 3) for v in r.pass_center_m))
