@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from schemas.base import Message
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
+from schemas.detection import DetectionReport, DetectRequest, RelocateRequest, Relocation
 from schemas.frontseat import FrontseatCommand, FrontseatEvent, FrontseatStatus, SurveyPlan
 from schemas.mission import MissionStatus
 from schemas.multibeam import MultibeamPing

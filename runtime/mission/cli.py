@@ -71,6 +71,9 @@ def _arguments(r: argparse.ArgumentParser) -> None:
                      for name, f in choices.items() if f.launch)
     r.add_argument("--launch", metavar="FILE", help="the vehicle's services and their settings "
                    f"(default {DEFAULT_LAUNCH.as_posix()}{others})")
+    r.add_argument("--set", action="append", default=[], metavar="SERVICE.PARAM=VALUE",
+                   help="change one service's parameter for this run, repeatable (the value "
+                   "is YAML), e.g. --set mission.relocate=false")
     r.add_argument("--frontseat", choices=list(choices), default=DEFAULT_FRONTSEAT,
                    help="who flies the vehicle: " + ", or ".join(
                        f.help + (" (default)" if name == DEFAULT_FRONTSEAT else "")
@@ -95,7 +98,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         tls = tls_files(args)
         security.check_listen(args.listen or [DEFAULT_ENDPOINT], tls)
-        _read_files(scenario_file, launch_file)
+        _read_files(scenario_file, launch_file, args.set)
     except (ValueError, security.SecurityError, FileError) as exc:
         return fail(str(exc))
     except plugins.ServiceNotFound as exc:
@@ -112,22 +115,25 @@ def cmd_run(args: argparse.Namespace) -> int:
             plot_file=Path(args.plot) if args.plot else None,
             log_file=Path(args.log) if args.log else None,
             record_file=Path(args.record) if args.record else None, record_scene=args.scene,
-            tls=tls, launch_file=launch_file))
+            tls=tls, launch_file=launch_file, sets=args.set))
     except FileError as exc:
         return fail(str(exc))
 
 
-def _read_files(scenario_file: Path, launch_file: Path) -> None:
+def _read_files(scenario_file: Path, launch_file: Path, sets: list[str]) -> None:
     """The scenario and the launch file read, and each service there loaded, before any
     work (DUNE's build for one): FileError, or plugins.ServiceNotFound (MissingExtra when a
     service needs an extra that is not installed)."""
     from runtime.launch import service_classes
+    from runtime.overrides import with_params
     from schemas.files import load_yaml
     from schemas.launch import LaunchFile
     from schemas.scenario import Scenario
 
     load_yaml(Scenario, find(scenario_file))
-    service_classes(load_yaml(LaunchFile, find(launch_file)))
+    launch = load_yaml(LaunchFile, find(launch_file))
+    service_classes(launch)
+    with_params(launch, sets)
 
 
 COMMAND = Subcommand("fly a whole simulated mission and report on it", _arguments, cmd_run)

@@ -36,6 +36,7 @@ from runtime.launch import (
 from runtime.mission.configure import PRESENCE, configure_services, mission_setup, with_recorder
 from runtime.mission.listener import MissionListener
 from runtime.mission.paths import DEFAULT_LAUNCH, find
+from runtime.overrides import with_params
 from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile
@@ -147,13 +148,13 @@ async def run_mission(*, scenario_file: Path, speed: float, listen: list[str],
                       plot_file: Path | None, log_file: Path | None,
                       record_file: Path | None = None, record_scene: bool = False,
                       tls: TlsFiles | None = None,
-                      launch_file: Path = DEFAULT_LAUNCH,
+                      launch_file: Path = DEFAULT_LAUNCH, sets: list[str] | None = None,
                       out: IO[str] = sys.stdout) -> int:
     """Fly one whole mission and report on it: its files read, its endpoint and run
     directory taken, its services configured, flown, then reported; 0 only when completed."""
     scenario_file = find(scenario_file)
     scenario = load_yaml(Scenario, scenario_file)
-    launch = load_yaml(LaunchFile, find(launch_file))
+    launch = with_params(load_yaml(LaunchFile, find(launch_file)), sets or [])
     out_dir = (report_file.parent if report_file else Path("out")).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     claim = _claim(listen, out)

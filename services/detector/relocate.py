@@ -54,8 +54,8 @@ def relocate(soundings: np.ndarray, expected_ne_m: tuple[float, float], radius_m
                 and (best is None or off < best[0]):
             best = (off, k)
     if best is None:
-        sizes = [f"{t.size_m[0]:.1f}x{t.size_m[1]:.1f} m at {math.dist(t.center_m, expected_ne_m):.1f} m"
-                 for t in found.targets][:4]
+        sizes = [f"{t.size_m[0]:.1f}x{t.size_m[1]:.1f} m at "
+                 f"{math.dist(t.center_m, expected_ne_m):.1f} m" for t in found.targets][:4]
         return Sighting(False, reason=(f"no box of its size within {radius_m:.1f} m in "
                                        f"{len(pts)} soundings" + (f"; saw {', '.join(sizes)}"
                                                                   if sizes else "")))

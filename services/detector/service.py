@@ -27,7 +27,7 @@ from runtime.bus import Subscription
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.base import Model
-from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
+from schemas.detection import DetectionReport, DetectRequest, RelocateRequest, Relocation
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionSetup, MissionSpec
 from schemas.multibeam import MultibeamPing

@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectedTarget, DetectRequest, Relocation, RelocateRequest
+from schemas.detection import DetectedTarget, DetectRequest, RelocateRequest, Relocation
 from schemas.mission import MissionCheckpoint, SubareaState
 from schemas.nav import DriftEstimate, NavState, RelocationOutcome
 from services.mission_handler import drift
@@ -104,7 +104,7 @@ class Relocations:
     def aim(self, sub: SubareaState, bathymetry: BathymetryModel | None) -> None:
         """Just before a subarea is planned: its lines where the drift estimate puts what it
         is for (a sighted pass is already where its target was seen)."""
-        if not self.on or sub.kind == "inspect" and self._sighted(sub.ref_id):
+        if not self.on or (sub.kind == "inspect" and self._sighted(sub.ref_id)):
             return
         d = self.state.drift
         assert d is not None

@@ -19,7 +19,7 @@ from runtime.bus import QueryFailed
 from runtime.service import Service
 from runtime.tasks import run_with_daemons
 from schemas.bathymetry import BathymetryModel
-from schemas.detection import DetectionReport, DetectRequest, Relocation, RelocateRequest
+from schemas.detection import DetectionReport, DetectRequest, RelocateRequest, Relocation
 from schemas.files import FileError
 from schemas.frontseat import FrontseatEvent
 from schemas.mission import MissionCheckpoint, MissionSetup

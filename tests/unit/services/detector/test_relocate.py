@@ -9,11 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given
 from hypothesis import strategies as st
 
+from services.detector.relocate import relocate
 from sim_frontseat.passes import pings_along
 from sim_frontseat.payload.multibeam import MultibeamSonar
 from sim_frontseat.payload.world import World
 from sim_frontseat.random_worlds import random_world
-from services.detector.relocate import relocate
 from tests.helpers.budget import examples
 
 pytestmark = pytest.mark.unit

@@ -55,7 +55,7 @@ def test_turned_off_it_sights_nothing_however_the_navigation_drifts():
 
 
 def test_each_pass_gets_a_sighting_before_it_that_keeps_the_target_well_inside_the_swath():
-    r, state, _ = made(targets=2)
+    _, state, _ = made(targets=2)
     kinds = [(s.kind, s.ref_id) for s in state.subareas]
     assert kinds[:4] == [("sight", 0), ("inspect", 0), ("sight", 1), ("inspect", 1)]
     for sight, passing in zip(state.subareas[0:4:2], state.subareas[1:4:2], strict=True):
@@ -122,7 +122,7 @@ def test_a_target_seen_again_moves_its_pass_onto_it_and_the_drift_toward_the_shi
 
 
 def test_a_target_not_seen_again_is_flown_where_the_drift_estimate_puts_it_and_says_so():
-    r, state, out = made(targets=2)
+    r, state, _ = made(targets=2)
     s0, p0, s1, p1 = state.subareas[:4]
     s0.status = "done"
     r.waiting(p0, now())
@@ -158,4 +158,4 @@ def test_fill_lanes_are_moved_by_the_drift_and_widened_by_what_it_may_still_be_o
     assert min(east) - half <= lo + 6.0 - widen + 1e-6
     assert max(east) + half >= hi + 6.0 + widen - 1e-6
     assert fill.shift_m == (0.0, 6.0)
-    assert any(not np.allclose(b, np.array(a)) for a, b in zip(fill.lines, before))
+    assert any(not np.allclose(b, np.array(a)) for a, b in zip(fill.lines, before, strict=True))
