@@ -50,6 +50,17 @@ RIM_SIGMAS = 5.0
 LINK_SPACINGS = 2.0
 LINK_PINGS = 1.5
 MIN_LINK_M = 0.5
+# A sounding this far under its cell's seabed plane is no echo of the seabed: nothing real
+# lies beneath it, and a spike (a return from anywhere along the beam, fish, bubbles,
+# multipath) lands there when its range runs past the seabed, carried outwards along the beam,
+# often into the unsounded strip beyond the swath. Such soundings do not make a cell covered.
+# Real soundings stay well inside it: range noise (4 sigma of 0.1 m), a plane filled across
+# a few cells of a hill, and the smile of a 5 m/s sound-speed error at a 65 degree beam, which
+# drops the outermost soundings under the plane of the inner ones by some 0.5 m at 40 m of
+# altitude. A spike past the seabed by less still counts, but it lies within tan(beam angle)
+# times this of the real soundings beside it, so it can only hide a gap cell it nearly
+# touches.
+UNDER_SEABED_M = 1.0
 
 
 @dataclass
@@ -108,6 +119,9 @@ class Detection:
         self._cand_cells = np.zeros(0, dtype=np.int64)
         self._cand_pts = np.zeros((0, 3))
         self._cand_height = np.zeros(0, np.float32)
+        # Soundings per cell that may be seabed (not too far under its plane, see
+        # UNDER_SEABED_M), from the last update: what coverage counts.
+        self._seabed_counts = np.zeros(self.grid.size, dtype=np.int64)
 
     def add(self, soundings: np.ndarray) -> None:
         """Keep soundings (N, 3) [north, east, depth] m, depth positive down."""
@@ -189,11 +203,14 @@ class Detection:
         return np.clip(RIM_SIGMAS * fit.local_noise_m.ravel(), 0.5 * h, h)
 
     def _refresh_candidates(self, fit: PlaneFit, cells: np.ndarray) -> None:
+        """The listed cells' candidate soundings and seabed counts, from the final planes."""
         if not len(cells):
             return
         b, pts = self.store.gather(cells)
         height = plane_depth(fit.planes.reshape(-1, 3), b) - b.depth_m
         keep = height > np.repeat(self.rim_m(fit).astype(np.float32), b.counts)
+        on_seabed = b.cell[height > -UNDER_SEABED_M]
+        self._seabed_counts[cells] = np.bincount(on_seabed, minlength=self.grid.size)[cells]
         stale = np.isin(self._cand_cells, cells)
         cand_cells = np.concatenate([self._cand_cells[~stale], b.cell[keep].astype(np.int64)])
         order = np.argsort(cand_cells, kind="stable")  # by cell, arrival order within
@@ -234,7 +251,7 @@ class Detection:
         g = self.grid
         cn, ce = g.centres()
         inside = contains(self.poly, cn, ce)
-        counts = self.store.counts.reshape(g.rows, g.cols)
+        counts = self._seabed_counts.reshape(g.rows, g.cols)
         found = find_gaps(counts, inside, self.min_soundings, (g.origin_n_m, g.origin_e_m),
                           g.cell_m)
         return [CoverageGap(id=k, polygon_m=x.polygon_ne_m, area_m2=x.area_m2, cells=x.cells)

@@ -1,0 +1,117 @@
+"""Where the detector's robustness to the multibeam's artefacts stops: spikes along the beam
+and a sound-speed error's smile (design 4.2), swept over seeded random worlds, with no bus.
+
+    .venv/bin/python bench/artefacts.py [--worlds 8] [--first-seed 7000] [--workers 2]
+
+Each world (random_worlds, cropped to 90 x 110 m with its targets moved in and the middle
+lane skipped when it skips one: tests/helpers/artefacts.py) is surveyed lane by lane, clean
+and under each artefact, and detected. Prints a row per artefact: targets found where none
+stands (false), targets at least 1 m tall found clean but not now (missed), gap cells the
+spikes hid (gaps of the real returns alone that the artefacted survey calls covered), and gap
+cells changed elsewhere than on a clean gap's edge (new or lost), with the detection time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from schemas.geometry import contains  # noqa: E402
+from schemas.scenario import BoxTarget, Scenario  # noqa: E402
+from services.detector.detection import Detection, Findings  # noqa: E402
+from sim_frontseat.payload.world import World  # noqa: E402
+from sim_frontseat.random_worlds import random_world  # noqa: E402
+from tests.helpers.artefacts import Artefacts, cropped, lane_survey  # noqa: E402
+
+OUTLIERS = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
+SOUND_SPEED_ERRORS_MPS = (-40.0, -20.0, -10.0, -5.0, -2.0, 2.0, 5.0, 10.0, 20.0, 40.0)
+CENTRE_TOL_M = 2.0
+
+
+def detected(w: Scenario, soundings: np.ndarray) -> tuple[Findings, np.ndarray, float]:
+    ins = w.inspection
+    d = Detection(w.survey.area, ins.gap_cell, ins.min_target_height, ins.min_soundings,
+                  ping_spacing=w.vehicle.speed / w.multibeam.rate, seed=w.seed)
+    d.add(soundings)
+    t0 = time.perf_counter()
+    found = d.update()
+    took = time.perf_counter() - t0
+    cn, ce = d.grid.centres()
+    gap = np.zeros(cn.shape, dtype=bool)
+    for g in found.gaps:
+        gap |= contains(np.asarray(g.polygon_m), cn, ce)
+    return found, gap, took
+
+
+def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
+    used, hit = set(), []
+    for t in w.targets:
+        reach = (0.5 * math.hypot(t.size[0], t.size[1]) if isinstance(t, BoxTarget)
+                 else t.radius)
+        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(found.targets)]
+        ok = bool(near) and min(near)[0] <= CENTRE_TOL_M + reach
+        if ok:
+            used.add(min(near)[1])
+        hit.append(ok)
+    return hit, len(found.targets) - len(used)
+
+
+def one_world(seed: int) -> list[tuple[float, float, int, int, int, int, float]]:
+    """(outliers, error, false, missed, hidden, changed off the edge, detect s) per artefact."""
+    w = cropped(random_world(seed, targets=3))
+    world = World(w)
+    clean, gap0, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    seen0, _ = matched(w, clean)
+    tall = [h and (t.size[2] if isinstance(t, BoxTarget) else t.height) >= 1.0
+            for t, h in zip(w.targets, seen0, strict=True)]
+    four = ndimage.generate_binary_structure(2, 1)
+    edge = ndimage.binary_dilation(gap0, four) & ndimage.binary_dilation(~gap0, four)
+    rows = []
+    for a in ([Artefacts(x, 0.0) for x in OUTLIERS]
+              + [Artefacts(0.0, e) for e in SOUND_SPEED_ERRORS_MPS]
+              + [Artefacts(0.005, 5.0), Artefacts(0.005, -5.0)]):
+        s = lane_survey(w, a, world)
+        found, gap, took = detected(w, s.soundings)
+        _, real, _ = detected(w, s.seabed)
+        seen, false = matched(w, found)
+        missed = sum(t and not now for t, now in zip(tall, seen, strict=True))
+        hidden = int((real & ~gap).sum())
+        off_edge = int(((gap != gap0) & ~edge).sum())
+        rows.append((a.outliers, a.sound_speed_error_mps, false, missed, hidden, off_edge, took))
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--worlds", type=int, default=8)
+    ap.add_argument("--first-seed", type=int, default=7000)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    started = time.perf_counter()
+    with ProcessPoolExecutor(args.workers) as pool:
+        per_world = list(pool.map(one_world, range(args.first_seed,
+                                                   args.first_seed + args.worlds)))
+    print(f"{args.worlds} worlds, each clean and under {len(per_world[0])} artefacts, in "
+          f"{time.perf_counter() - started:.0f} s\n")
+    print(f"{'outliers':>9}{'c err m/s':>10}{'false':>7}{'missed':>8}{'hidden':>8}"
+          f"{'gap off edge':>14}{'worlds hit':>12}{'detect ms':>11}")
+    for k, row in enumerate(per_world[0]):
+        rs = [w[k] for w in per_world]
+        bad = sum(any(r[2:6]) for r in rs)
+        print(f"{row[0]:>9.3f}{row[1]:>10.0f}{sum(r[2] for r in rs):>7}"
+              f"{sum(r[3] for r in rs):>8}{sum(r[4] for r in rs):>8}{sum(r[5] for r in rs):>14}"
+              f"{bad:>12}{1e3 * float(np.median([r[6] for r in rs])):>11.0f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,146 @@
+"""The detector on the multibeam's artefacts of the real ocean (issue 25): spikes along the
+beam and a sound-speed error's smile, laid on seeded random worlds by tests/helpers/artefacts.py.
+Each survey is detected clean and with its artefacts; the clean detection and the artefact
+generator's truth (which soundings are spikes) are what the artefacted one is held to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from schemas.geometry import contains
+from schemas.scenario import BoxTarget, Scenario
+from services.detector.detection import Detection, Findings
+from sim_frontseat.payload.multibeam import MultibeamSonar
+from sim_frontseat.payload.world import World
+from sim_frontseat.random_worlds import random_world
+from tests.helpers.artefacts import Artefacts, ArtefactSonar, cropped, lane_survey
+from tests.helpers.budget import examples
+
+CENTRE_TOL_M = 2.0
+SLOW = (HealthCheck.too_slow,)
+
+
+def detected(w: Scenario, soundings: np.ndarray) -> tuple[Findings, np.ndarray]:
+    """What the detector finds, as the service runs it, and its gap cells (rows, cols)."""
+    ins = w.inspection
+    d = Detection(w.survey.area, ins.gap_cell, ins.min_target_height, ins.min_soundings,
+                  ping_spacing=w.vehicle.speed / w.multibeam.rate, seed=w.seed)
+    d.add(soundings)
+    found = d.update()
+    cn, ce = d.grid.centres()
+    gap = np.zeros(cn.shape, dtype=bool)
+    for g in found.gaps:
+        gap |= contains(np.asarray(g.polygon_m), cn, ce)
+    return found, gap
+
+
+def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
+    """Which of the world's targets a found one sits on, and how many found ones sit on none."""
+    used, hit = set(), []
+    for t in w.targets:
+        reach = (0.5 * math.hypot(t.size[0], t.size[1]) if isinstance(t, BoxTarget)
+                 else t.radius)
+        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(found.targets)]
+        ok = bool(near) and min(near)[0] <= CENTRE_TOL_M + reach
+        if ok:
+            used.add(min(near)[1])
+        hit.append(ok)
+    return hit, len(found.targets) - len(used)
+
+
+def height_m(t) -> float:
+    return t.size[2] if isinstance(t, BoxTarget) else t.height
+
+
+def test_with_no_artefacts_the_pings_are_the_simulators():
+    w = cropped(random_world(3, targets=2))
+    world = World(w)
+    clean = MultibeamSonar(w.multibeam, world, w.seed)
+    ours = ArtefactSonar(w, Artefacts(), world)
+    for k in range(5):
+        pose = (20.0 + 3 * k, 40.0, w.survey.depth, 0.3 * k)
+        pts, spike = ours.ping(*pose)
+        assert not spike.any()
+        np.testing.assert_allclose(pts, clean.ping(*pose), atol=1e-6)
+
+
+def test_the_smile_curls_the_outer_beams_and_spikes_lie_on_their_beams():
+    """A flat seabed 30 m under the sonar: with the sound speed 10 m/s high, every range
+    reads 10/1500 long (nadir 0.2 m deep), and the beams go nearer the vertical, so the outer
+    soundings come up above nadir (the smile); with it low, all is the other way. Spikes lie
+    along their beam, anywhere to max range."""
+    w = random_world(4, targets=0)
+    w = Scenario.model_validate({**w.model_dump(), "seabed": {"depth": 38.0, "roughness": 0.0},
+                                 "multibeam": {**w.multibeam.model_dump(), "noise": 0.0}})
+    world = World(w)
+    origin = np.array([50.0, 50.0, w.survey.depth])
+    curl = []
+    for err in (10.0, -10.0):
+        pts, _ = ArtefactSonar(w, Artefacts(0.0, err), world).ping(*origin, 0.0)
+        across = np.abs(pts[:, 1] - origin[1])
+        nadir = pts[np.argmin(across), 2]
+        assert abs(nadir - (38.0 + 30.0 * err / 1500.0)) < 0.01
+        curl.append(pts[np.argmax(across), 2] - nadir)
+    assert curl[0] < -0.1 and curl[1] > 0.1
+    pts, spike = ArtefactSonar(w, Artefacts(0.5, 0.0), world).ping(*origin, 0.0)
+    assert 0.3 < spike.mean() < 0.7
+    ray = pts[spike] - origin
+    rng = np.linalg.norm(ray, axis=1)
+    assert np.all(np.abs(ray[:, 0]) < 1e-3) and rng.max() <= w.multibeam.max_range
+    # Spikes past the seabed along the outer beams land beyond the swath.
+    assert (rng > 1.2 * np.linalg.norm(pts[~spike] - origin, axis=1).max()).any()
+
+
+def world_of(seed: int) -> Scenario:
+    return cropped(random_world(seed, targets=3))
+
+
+@examples(8, suppress=SLOW)
+@given(seed=st.integers(0, 2**16), outliers=st.floats(0.0, 0.005),
+       sound_speed_error=st.floats(-5.0, 5.0))
+def test_spikes_and_a_smile_make_no_target_and_lose_none(seed, outliers, sound_speed_error):
+    w = world_of(seed)
+    world = World(w)
+    clean, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    art, _ = detected(w, lane_survey(w, Artefacts(outliers, sound_speed_error), world).soundings)
+    seen_clean, _ = matched(w, clean)
+    seen, false = matched(w, art)
+    assert false == 0, [t.center_m for t in art.targets]
+    for truth, before, now in zip(w.targets, seen_clean, seen, strict=True):
+        if before and height_m(truth) >= 1.0:
+            assert now, f"{truth} found clean, lost with artefacts"
+
+
+@examples(8, suppress=SLOW)
+@given(seed=st.integers(0, 2**16), outliers=st.floats(0.001, 0.005),
+       sound_speed_error=st.floats(-5.0, 5.0))
+def test_spikes_hide_no_gap(seed, outliers, sound_speed_error):
+    """The gaps are those the real returns leave: spikes (most land past the seabed, many
+    beyond the swath, in the strip of a skipped lane) cover nothing."""
+    w = world_of(seed)
+    survey = lane_survey(w, Artefacts(outliers, sound_speed_error), World(w))
+    _, with_spikes = detected(w, survey.soundings)
+    _, real = detected(w, survey.seabed)
+    assert np.array_equal(with_spikes, real)
+
+
+@examples(8, suppress=SLOW)
+@given(seed=st.integers(0, 2**16), sound_speed_error=st.floats(-5.0, 5.0))
+def test_the_smile_moves_a_gaps_edge_at_most_and_makes_no_new_one(seed, sound_speed_error):
+    """The smile moves the outermost soundings by well under a metre across track, so a gap
+    may gain or lose a cell its edge crossed, on that edge only; no gap appears or goes
+    anywhere else, and the number of gaps stays."""
+    w = world_of(seed)
+    world = World(w)
+    clean, gap0 = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    smiled, gap1 = detected(w, lane_survey(w, Artefacts(0.0, sound_speed_error), world).soundings)
+    four = ndimage.generate_binary_structure(2, 1)
+    edge = ndimage.binary_dilation(gap0, four) & ndimage.binary_dilation(~gap0, four)
+    assert not ((gap0 != gap1) & ~edge).any()
+    assert len(smiled.gaps) == len(clean.gaps)
