@@ -2,8 +2,8 @@
 
 Surge follows its command with a first-order lag; the yaw rate never exceeds surge /
 min_turn_radius, so the turn radius never drops below the minimum; the depth rate never
-exceeds max_vertical_speed; there is no lateral motion through the water. An optional
-steady current adds to the velocity over ground.
+exceeds max_vertical_speed; there is no lateral motion through the water. The ocean's
+current (steady, plus the tide, at mission time) adds to the velocity over ground.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from schemas.scenario import VehicleSpec
+from schemas.scenario import Ocean, VehicleSpec
 from sim_frontseat.protocol.envelope import Command
 
 TWO_PI = 2.0 * math.pi
@@ -44,15 +44,25 @@ class Vehicle:
     """Integrates the vehicle's motion; `step` never breaks the limits of `spec`."""
 
     def __init__(self, spec: VehicleSpec, state: VehicleState,
-                 current_mps: tuple[float, float] = (0.0, 0.0)) -> None:
+                 ocean: Ocean | tuple[float, float] | None = None) -> None:
+        """`ocean`: the water, or a steady [north, east] current in m/s; None: still water."""
         self.spec = spec
         self.state = state
-        self.current_mps = current_mps
+        self.ocean = (ocean if isinstance(ocean, Ocean) else
+                      Ocean() if ocean is None else Ocean(current=ocean))
+
+    def ground_velocity_mps(self, t_s: float) -> tuple[float, float]:
+        """[north, east] velocity over ground now: surge along the heading plus the water's."""
+        s = self.state
+        cn, ce = self.ocean.current_at(t_s)
+        return (s.surge_mps * math.cos(s.heading_rad) + cn,
+                s.surge_mps * math.sin(s.heading_rad) + ce)
 
     def max_yaw_rate(self, surge_mps: float) -> float:
         return abs(surge_mps) / self.spec.min_turn_radius
 
-    def step(self, cmd: Command, dt_s: float) -> VehicleState:
+    def step(self, cmd: Command, dt_s: float, t_s: float = 0.0) -> VehicleState:
+        """One step of `dt_s` from mission time `t_s` (the current's time)."""
         s = self.state
         spec = self.spec
         # Surge: first-order towards the command, never backwards, never above the spec speed.
@@ -80,10 +90,12 @@ class Vehicle:
         depth = s.depth_m + w * dt_s
         if depth < 0.0:
             depth, w = 0.0, 0.0
+        # The water sets the vehicle as it was at the step's start (a tide changes over hours).
+        current_n, current_e = self.ocean.current_at(t_s)
         self.state = replace(
             s,
-            north_m=s.north_m + dn + self.current_mps[0] * dt_s,
-            east_m=s.east_m + de + self.current_mps[1] * dt_s,
+            north_m=s.north_m + dn + current_n * dt_s,
+            east_m=s.east_m + de + current_e * dt_s,
             depth_m=depth,
             heading_rad=(heading + r * dt_s) % TWO_PI,
             surge_mps=u,
