@@ -1,8 +1,9 @@
 """Our simulated frontseat: it flies the programmed survey and the idle circle itself, keeps
 the handover deadline and the setpoint timeout, and applies the backseat's setpoints, each
 clamped to the envelope. The modes, the grant of control and what they say are the frontseat
-protocol's (`sim_frontseat/protocol/modes.py`); this feeds it from the vehicle's own state.
-Pure logic; the simulation and the service feed it.
+protocol's (`sim_frontseat/protocol/modes.py`); this feeds it from the vehicle's own
+navigation: it flies its lanes, its circles and its envelope where its estimate says they are,
+and commands headings in its estimate's heading frame. Pure logic; the simulation feeds it.
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from dataclasses import dataclass, field
 from schemas.frontseat import Mode
 from schemas.nav import Setpoint
 from schemas.scenario import Scenario
-from sim_frontseat.guidance import circle_heading, leg_heading
+from sim_frontseat.guidance import circle_heading, crab_angle, leg_heading
 from sim_frontseat.protocol.envelope import Command, Envelope, SeabedBelow
 from sim_frontseat.protocol.modes import FrontseatProtocol
 from sim_frontseat.protocol.survey import Leg
-from sim_frontseat.vehicle import VehicleState
+from sim_frontseat.vehicle import HEADING_GAIN, VehicleState
+
+SURFACE_CIRCLE_FRACTION = 0.9  # of the loiter radius: the circle SURFACE climbs in
 
 
 @dataclass
@@ -31,12 +34,19 @@ class Frontseat:
     loiter_center: tuple[float, float] | None = None
     loiter_depth_m: float = 0.0
     hold_heading_rad: float = 0.0  # HANDOVER: straight on, along the last lane
+    surface_start: tuple[float, float] | None = None  # [north, east] where SURFACE began
+    surface_center: tuple[float, float] | None = None  # of the circle it climbs in
 
     def __post_init__(self) -> None:
         spec = self.scenario.vehicle
         self.protocol = FrontseatProtocol(self.scenario)
         self.lookahead_m = 2.0 * spec.min_turn_radius
         self.loiter_radius_m = max(self.scenario.frontseat.loiter_radius, spec.min_turn_radius)
+        # A circle through where SURFACE began reaches its diameter away: a little inside the
+        # loiter circle leaves room for what a current and the turn's lag put the track off it,
+        # so the vehicle comes up within the loiter circle's diameter.
+        self.surface_radius_m = max(SURFACE_CIRCLE_FRACTION * self.loiter_radius_m,
+                                    spec.min_turn_radius)
         self.envelope = Envelope(self.scenario.vehicle, self.seabed)
 
     def on_setpoint(self, sp: Setpoint, t: float, state: VehicleState) -> str:
@@ -53,8 +63,10 @@ class Frontseat:
 
     # -- the control loop ------------------------------------------------------------------
 
-    def control(self, t: float, s: VehicleState) -> Command:
-        """What the vehicle should hold now; advances modes and deadlines first."""
+    def control(self, t: float, s: VehicleState,
+                velocity_mps: tuple[float, float] | None = None) -> Command:
+        """What the vehicle should hold now, from its navigation `s` and the velocity over
+        ground it measures (None: not measured); advances modes and deadlines first."""
         p = self.protocol
         p.mission_timer(t)
         if p.keep_deadlines(t):
@@ -75,7 +87,8 @@ class Frontseat:
             cmd = self._loiter(s)
         elif p.mode is Mode.SURFACE:
             p.on_depth(t, s.depth_m)
-            cmd = Command(s.heading_rad, 0.0, 0.0 if p.mode is Mode.ENDED else speed)
+            cmd = (Command(s.heading_rad, 0.0, 0.0) if p.mode is Mode.ENDED
+                   else self._surface(s, velocity_mps))
         else:
             cmd = Command(s.heading_rad, 0.0, 0.0)
         return self.clamp(cmd, s)
@@ -106,6 +119,26 @@ class Frontseat:
         heading = circle_heading(s.north_m, s.east_m, self.loiter_center, self.loiter_radius_m,
                                  self.lookahead_m, clockwise=True)
         return Command(heading, self.loiter_depth_m, self.scenario.vehicle.speed)
+
+    def _surface(self, s: VehicleState, velocity_mps: tuple[float, float] | None) -> Command:
+        """Climb in a circle begun where SURFACE began, as LOITER begins its own (a little
+        smaller): the vehicle comes up within the loiter circle's diameter of there, where the
+        operator looks for it. In a
+        current it steers across it (the velocity over ground shows how much), so that it
+        runs round the circle over ground and is not carried away while it climbs."""
+        r = self.surface_radius_m
+        if self.surface_center is None:
+            self.surface_start = (s.north_m, s.east_m)
+            self.surface_center = (s.north_m - r * math.sin(s.heading_rad),
+                                   s.east_m + r * math.cos(s.heading_rad))
+        course = circle_heading(s.north_m, s.east_m, self.surface_center, r, self.lookahead_m,
+                                clockwise=True)
+        # The heading loop holds a steady turn only some way behind its command (its rate is
+        # proportional to the error): lead it by that much, or the circle drifts outwards.
+        ground_mps = math.hypot(*velocity_mps) if velocity_mps else s.surge_mps
+        lead = ground_mps / r / HEADING_GAIN
+        heading = course + lead - crab_angle(course, s.heading_rad, s.surge_mps, velocity_mps)
+        return Command(heading % (2 * math.pi), 0.0, self.scenario.vehicle.speed)
 
     def clamp(self, cmd: Command, s: VehicleState) -> Command:
         return self.envelope.clamp(cmd, s.north_m, s.east_m)
