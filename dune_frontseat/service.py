@@ -106,7 +106,7 @@ class DuneFrontseat(Service):
         self.modes = DuneModes(self.scenario, HANDOVER_ID)
         self.payload = Payload(self.scenario)  # its seabed gives the altitude
         self.envelope = Envelope(self.scenario.vehicle, self.payload.world)
-        self.record = FlightRecord()
+        self.record = FlightRecord(trajectory_source="estimate")  # DUNE knows no truth
         self.nav: NavState | None = None
         self._depths: deque[tuple[float, float]] = deque()  # (t_s, depth_m), the last seconds
         self.frame: LocalFrame | None = None
@@ -344,6 +344,6 @@ class DuneFrontseat(Service):
 
     def _write_record(self) -> None:
         p = self.params
-        self.record.write(p.trajectory, p.flown)
+        self.record.write(p.trajectory, p.flown, p.navigation)
         if p.timeline:
             write_timeline(p.timeline, self.modes.protocol.timeline)

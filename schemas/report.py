@@ -80,6 +80,15 @@ class FlownLimits(Model):
     max_depth: float = Field(description="m, deepest point flown")
 
 
+class NavigationRecord(Model):
+    """A frontseat's navigation file: where the vehicle believed it was, at its trajectory
+    file's times, and what that trajectory is (the frontseat alone knows whether it has the
+    truth)."""
+
+    trajectory_source: Literal["truth", "estimate"]
+    rows: list[tuple[float, float, float]] = Field(description="[[t, north, east], ...]")
+
+
 class Timings(Model):
     detect_s: float | None
     first_plan_s: float | None

@@ -126,7 +126,7 @@ class SimFrontseat(Service):
         await asyncio.sleep(FLUSH_WALL_S)
 
     def _write_record(self) -> None:
-        self.record.write(self.params.trajectory, self.params.flown)
+        self.record.write(self.params.trajectory, self.params.flown, self.params.navigation)
 
     def _on_setpoint(self, sp: Setpoint) -> None:
         self.inputs.on_setpoint(sp)
@@ -212,8 +212,9 @@ class SimFrontseat(Service):
             self.inputs.apply(sim)
             step = sim.step(ping=False)
             nav.put(step.nav)  # first: the backseat answers it while the ping is cast
-            self.record.add(step.nav, row=sim.steps % LOG_EVERY_STEPS == 0
-                            or sim.mode is Mode.ENDED)
+            # The record keeps the truth, and beside it what the vehicle believed.
+            self.record.add(sim.truth_nav(), row=sim.steps % LOG_EVERY_STEPS == 0
+                            or sim.mode is Mode.ENDED, estimate=step.nav)
             if step.events or time.monotonic() >= next_record:  # on each event, and now and then
                 self._write_record()
                 next_record = time.monotonic() + RECORD_EVERY_WALL_S

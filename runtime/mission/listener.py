@@ -26,6 +26,7 @@ from schemas.report import (
     Following,
     Handover,
     MissionReport,
+    NavigationRecord,
     PlanEntry,
     ReportGap,
     ReportTarget,
@@ -174,9 +175,11 @@ class MissionListener:
     def report(self, *, wall_s: float, speed: float,
                timeline: list[TimelineEntry] | None = None,
                trajectory: list | None = None, limits: FlownLimits | None = None,
+               navigation: NavigationRecord | None = None,
                restarts: list[ServiceRestart] | None = None) -> MissionReport:
-        """The report; the track and the limits flown are the frontseat's own record
-        (`trajectory`, `limits`), never what was heard on the bus."""
+        """The report; the track, the navigation beside it and the limits flown are the
+        frontseat's own record (`trajectory`, `navigation`, `limits`), never what was heard
+        on the bus. The navigation record says whether the track is the truth."""
         result, reason = self.outcome()
         fs = self.scenario.frontseat
         survey_done = self._first("survey_done")
@@ -209,6 +212,8 @@ class MissionListener:
             scenario=self.scenario.name, result=result, reason=reason, handover=handover,
             targets=targets, gaps=gaps, plan=plan,
             trajectory=trajectory or [],
+            navigation=navigation.rows if navigation else [],
+            trajectory_source=navigation.trajectory_source if navigation else "truth",
             coverage=Coverage(survey_pct=round(self.survey_coverage.percent(), 3),
                               final_pct=round(final, 3)),
             limits=limits, restarts=restarts or [],

@@ -40,7 +40,7 @@ from runtime.runner import EXIT_CONFIG, EXIT_NO_BUS
 from schemas.files import load_json, load_yaml
 from schemas.launch import LaunchFile
 from schemas.mission import MissionSetup
-from schemas.report import FlownLimits, MissionReport, ServiceRestart
+from schemas.report import FlownLimits, MissionReport, NavigationRecord, ServiceRestart
 from schemas.scenario import Scenario
 from schemas.security import TlsFiles
 from schemas.system import PRESENCE as PRESENCE_KEY
@@ -308,16 +308,20 @@ def _report(flight: _Flight, setup: MissionSetup, *, started: float,
     timeline_file = Path(setup.file("timeline"))
     trajectory_file = Path(setup.file("trajectory"))
     flown_file = Path(setup.file("flown"))
+    navigation_file = Path(setup.file("navigation"))
     timeline = (load_json(Timeline, timeline_file).root
                 if timeline_file.exists() else None)
     trajectory = (json.loads(trajectory_file.read_text())
                   if trajectory_file.exists() else None)
     limits = (load_json(FlownLimits, flown_file)
               if flown_file.exists() else None)
+    navigation = (load_json(NavigationRecord, navigation_file)
+                  if navigation_file.exists() else None)
     rec = flight.heard
     assert rec is not None
     report = rec.report(wall_s=time.monotonic() - started, speed=speed, timeline=timeline,
-                        trajectory=trajectory, limits=limits, restarts=flight.restarts)
+                        trajectory=trajectory, limits=limits, navigation=navigation,
+                        restarts=flight.restarts)
     return report.model_copy(update={"mission_id": setup.mission_id, "run_dir": setup.run_dir})
 
 

@@ -37,6 +37,9 @@ class VehicleRecordParams(ScenarioParams):
     trajectory: str | None = Field(
         None, description="where to write the vehicle's own log: [[t, north, east, depth, "
         "altitude, heading_deg], ...] at 1 Hz mission time, from dive to surfacing")
+    navigation: str | None = Field(
+        None, description="where to write the vehicle's navigation: where it believed it was "
+        "at the trajectory's times, and whether the trajectory is the truth (JSON)")
     flown: str | None = Field(
         None, description="where to write the extremes flown (design 4.3's limits), JSON")
     wait_for: list[str] = Field(
@@ -47,4 +50,5 @@ class VehicleRecordParams(ScenarioParams):
     def of_mission(setup: MissionSetup) -> dict[str, Any]:
         return {"scenario_file": setup.scenario_file, "timeline": setup.file("timeline"),
                 "trajectory": setup.file("trajectory"), "flown": setup.file("flown"),
+                "navigation": setup.file("navigation"),
                 "wait_for": setup.crew}
