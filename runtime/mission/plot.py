@@ -77,6 +77,7 @@ def _plan_view(ax, report: MissionReport, scenario: Scenario, coverage: Coverage
         after = traj[:, 0] >= t_handover
         ax.plot(traj[after, 2], traj[after, 1], color="tab:red", lw=1.0,
                 label="flown after handover")
+    _navigation(ax, report, traj)
     for k, g in enumerate(report.gaps):
         poly = np.asarray(g.polygon)
         ax.add_patch(PolygonPatch(poly[:, ::-1], closed=True, fill=False, ec="tab:purple",
@@ -89,6 +90,23 @@ def _plan_view(ax, report: MissionReport, scenario: Scenario, coverage: Coverage
                  f" -> {report.coverage.final_pct:.1f}%")
     ax.legend(loc="upper left", fontsize=8, framealpha=0.85)
     ax.grid(alpha=0.3)
+
+
+# The navigation's track is drawn when it strays from the truth by more than this: a line
+# on top of the track says nothing.
+NAVIGATION_DRAWN_M = 0.5
+
+
+def _navigation(ax, report: MissionReport, traj: np.ndarray) -> None:
+    """Where the vehicle believed it flew, beside where it flew (targets, gaps and plans are
+    in its navigation frame), when the report has the truth and the two differ."""
+    if report.trajectory_source != "truth" or len(report.navigation) != len(traj):
+        return
+    nav = np.asarray(report.navigation, dtype=float)
+    if not len(nav) or np.hypot(*(nav[:, 1:3] - traj[:, 1:3]).T).max() < NAVIGATION_DRAWN_M:
+        return
+    ax.plot(nav[:, 2], nav[:, 1], color="tab:cyan", lw=0.8, ls=":",
+            label="navigation (as the vehicle believed)")
 
 
 def _targets(ax, report: MissionReport) -> None:
