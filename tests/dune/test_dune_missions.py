@@ -122,6 +122,7 @@ def test_dune_flies_the_survey_and_the_backseat_inspects_and_fills(tmp_path: Pat
     # to 99 %, the vertical speed and altitude limits held on DUNE's own track.
     # DUNE's depth jumps by a decimetre from fix to fix: the vertical speed over 3 s.
     check_mission(report, SCENARIO, tmp_path, clearance_tolerance_m=2.0, rate_rows=3)
+    assert report.trajectory_source == "estimate"  # DUNE knows no truth
     log = list(events(run_log(tmp_path)))
     survey = [r for r in log if r.get("event") == "frontseat_event" and r.get("kind") in
               ("survey_done", "control_granted")]

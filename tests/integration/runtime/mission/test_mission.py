@@ -139,6 +139,17 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path,
     modes = [e.mode for e in report.timeline]
     assert modes[:4] == [Mode.DIVE, Mode.SURVEY, Mode.HANDOVER, Mode.BACKSEAT]
     assert modes[-2:] == [Mode.SURFACE, Mode.ENDED]
+    # Where the vehicle believed it was, at the track's own times; a frontseat without the
+    # truth (DUNE) has only that, and its track is it.
+    assert [r[0] for r in report.navigation] == [r[0] for r in report.trajectory]
+    if report.trajectory_source == "estimate":
+        assert [list(r) for r in report.navigation] == [list(r[:3]) for r in report.trajectory]
+    else:
+        # Ours comes up where the operator looks: within the loiter circle's diameter of
+        # where SURFACE began (design 4.4), a 1 Hz row's run (1.5 m) allowed either end.
+        began = min(report.trajectory, key=lambda r: abs(r[0] - report.timeline[-2].t))
+        radius = max(scenario.frontseat.loiter_radius, v.min_turn_radius)
+        assert math.dist(began[1:3], report.trajectory[-1][1:3]) <= 2 * radius + 2 * v.speed
 
 
 @pytest.mark.timeout(420)
