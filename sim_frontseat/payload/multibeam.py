@@ -23,7 +23,7 @@ NOISE_STREAM = 2
 OUTLIER_STREAM = 4
 
 # [north, east, heading_rad] of the pose soundings are placed from.
-Pose = tuple[float, float, float]
+PlacedPose = tuple[float, float, float]
 
 
 class MultibeamSonar:
@@ -51,7 +51,7 @@ class MultibeamSonar:
         return np.sin(a) * starboard[None, :] + np.cos(a) * down[None, :]
 
     def ping(self, north_m: float, east_m: float, depth_m: float, heading_rad: float,
-             placed: Pose | None = None) -> np.ndarray:
+             placed: PlacedPose | None = None) -> np.ndarray:
         """Soundings (K, 3) [north, east, depth] of one ping cast from this true pose, placed
         from `placed` (the navigation's [north, east, heading]; None: the true pose); beams
         without a return are left out."""

@@ -14,7 +14,7 @@ import numpy as np
 
 from schemas.multibeam import MultibeamPing
 from schemas.scenario import Scenario
-from sim_frontseat.payload.multibeam import MultibeamSonar, Pose
+from sim_frontseat.payload.multibeam import MultibeamSonar, PlacedPose
 from sim_frontseat.payload.world import World
 
 SONAR_MIN_DEPTH_M = 1.0  # the transducers must be under water
@@ -52,7 +52,7 @@ class Payload:
         return True
 
     def sound(self, t_s: float, north_m: float, east_m: float, depth_m: float,
-              heading_rad: float, placed: Pose | None = None) -> MultibeamPing:
+              heading_rad: float, placed: PlacedPose | None = None) -> MultibeamPing:
         """The ping just counted by `due`, cast from this pose (the truth); its soundings and
         its own pose are placed from `placed`, the navigation's [north, east, heading] (None:
         the same pose, for a frontseat whose navigation is all we know of it)."""
