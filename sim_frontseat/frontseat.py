@@ -34,7 +34,6 @@ class Frontseat:
     loiter_center: tuple[float, float] | None = None
     loiter_depth_m: float = 0.0
     hold_heading_rad: float = 0.0  # HANDOVER: straight on, along the last lane
-    surface_start: tuple[float, float] | None = None  # [north, east] where SURFACE began
     surface_center: tuple[float, float] | None = None  # of the circle it climbs in
 
     def __post_init__(self) -> None:
@@ -123,12 +122,11 @@ class Frontseat:
     def _surface(self, s: VehicleState, velocity_mps: tuple[float, float] | None) -> Command:
         """Climb in a circle begun where SURFACE began, as LOITER begins its own (a little
         smaller): the vehicle comes up within the loiter circle's diameter of there, where the
-        operator looks for it. In a
-        current it steers across it (the velocity over ground shows how much), so that it
-        runs round the circle over ground and is not carried away while it climbs."""
+        operator looks for it. In a current it steers across it (the velocity over ground
+        shows how much), so that it runs round the circle over ground and is not carried away
+        while it climbs."""
         r = self.surface_radius_m
         if self.surface_center is None:
-            self.surface_start = (s.north_m, s.east_m)
             self.surface_center = (s.north_m - r * math.sin(s.heading_rad),
                                    s.east_m + r * math.cos(s.heading_rad))
         course = circle_heading(s.north_m, s.east_m, self.surface_center, r, self.lookahead_m,
