@@ -124,6 +124,8 @@ class Simulation:
     def sound(self) -> MultibeamPing:
         """The ping of the step just taken (`SimStep.ping_due`): cast from where the vehicle
         is, its soundings placed from where it believes it is."""
-        s, est = self.vehicle.state, self.estimate.state
+        s, est = self.vehicle.state, self.estimate
         return self.payload.sound(self.t, s.north_m, s.east_m, s.depth_m, s.heading_rad,
-                                  placed=(est.north_m, est.east_m, est.heading_rad))
+                                  placed=(est.state.north_m, est.state.east_m,
+                                          est.state.heading_rad),
+                                  position_sigma_m=est.sigma_m)

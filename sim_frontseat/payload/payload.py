@@ -52,14 +52,17 @@ class Payload:
         return True
 
     def sound(self, t_s: float, north_m: float, east_m: float, depth_m: float,
-              heading_rad: float, placed: PlacedPose | None = None) -> MultibeamPing:
+              heading_rad: float, placed: PlacedPose | None = None,
+              position_sigma_m: float | None = None) -> MultibeamPing:
         """The ping just counted by `due`, cast from this pose (the truth); its soundings and
         its own pose are placed from `placed`, the navigation's [north, east, heading] (None:
-        the same pose, for a frontseat whose navigation is all we know of it)."""
+        the same pose, for a frontseat whose navigation is all we know of it), with the
+        uncertainty the navigation states of it."""
         pts = self.multibeam.ping(north_m, east_m, depth_m, heading_rad, placed)
         if placed is not None:
             north_m, east_m, heading_rad = placed
         return MultibeamPing(t_s=t_s, seq=self.pings, north_m=north_m, east_m=east_m,
                              depth_m=depth_m, heading_rad=heading_rad,
                              beams=self.scenario.multibeam.beams,
+                             position_sigma_m=position_sigma_m,
                              soundings=pts.astype(np.float32))
