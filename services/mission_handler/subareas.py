@@ -27,10 +27,11 @@ MIN_DEPTH_M = 1.0  # never plan a pass shallower than this
 LANE_OVERLAP = 0.2  # of the swath width, between neighbouring fill lanes
 EDGE_MARGIN_M = 5.0  # lanes reach this far past a gap's ends
 # A sighting line keeps the target at half the swath's half-width (about 40 degrees off nadir
-# for a 120-degree swath): seen from the side, clear of the outer beams, and runs a little
-# past it so that its far end is seen too.
+# for a 120-degree swath): seen from the side, clear of the outer beams. It runs on past the
+# target far enough that its far end is in the swath before the follower calls the line done
+# (up to its acceptance radius early), even when the box found grows or moves by metres.
 SIGHT_SWATH_SHARE = 0.5
-SIGHT_PAST_M = 5.0
+SIGHT_PAST_M = 20.0
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ def sighting(sub: Subarea, target: DetectedTarget, spec: MissionSpec,
     the target again, well inside it, before the pass begins: at the pass's depth, offset to
     the side nearer `toward` (where the vehicle comes from) by half the swath's half-width
     there (at most two turn radii: then the turn into the pass is a plain U-turn), from the
-    pass's lead before the target to a little past it."""
+    pass's lead before the target to well past it."""
     (a, b), = sub.lines
     depth = a[2]
     u = np.array([b[0] - a[0], b[1] - a[1]]) / max(math.dist(a[:2], b[:2]), 1e-9)
