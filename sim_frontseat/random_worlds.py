@@ -1,6 +1,7 @@
 """Seeded random worlds: scenarios nobody here picked, for claims that must hold beyond our own
 files (tests, benchmarks, soaks). The same seed gives the same world; every world is a valid
 scenario whose lanes overlap, so only the skipped lanes and sonar-off windows leave gaps.
+With `ocean`, the water, the navigation and the sonar are those of the real ocean (design 4.2).
 """
 
 from __future__ import annotations
@@ -10,21 +11,28 @@ import math
 import numpy as np
 
 from schemas.scenario import Scenario
-from sim_frontseat.protocol.survey import lane_pieces
+from sim_frontseat.protocol.survey import lane_pieces, survey_legs
 
 SURVEY_DEPTH_M = 8.0
 TARGET_SPACING_M = 40.0  # between target centres: one inspection pass each
 EDGE_M = 15.0  # target centres are this far inside the area
+TIDE_SHARE = 0.4  # of the worlds with a current, this many also have a tide
+TIDE_PERIOD_MISSION_S = 44712.0  # the lunar M2 tide, 12.42 h
 
 
 def random_world(seed: int, *, targets: int | None = None, min_roughness_m: float = 0.03,
-                 max_hill_m: float = 8.0) -> Scenario:
+                 max_hill_m: float = 8.0, ocean: bool = False, max_current_mps: float = 0.5,
+                 drift_pct: tuple[float, float] = (0.1, 0.6), max_outliers: float = 0.006,
+                 max_sound_speed_error_mps: float = 6.0) -> Scenario:
     """A survey box of 120-260 m by 160-300 m at any lane heading, on a seabed sloping up to
     2 % with 0-3 hills 2-8 m high (sigma 30-70 m) and a roughness of 0.03-0.12 m; multibeam
     range noise 0.02-0.1 m over a swath of 90-130 degrees; a skipped lane, a sonar-off window,
     or both; and 0-3 targets (`targets` fixes the count), boxes and cylinders at least 1 m
     tall of random size and yaw, anywhere in the area, one of them in the skipped lane half
     of the time. Lanes are 70-90 % of the narrowest swath apart, so the flown ones overlap.
+
+    `ocean` (off: the perfect ocean, and a seed gives the same world as before it existed)
+    adds the real ocean to the same world, drawn from a stream of its own: `real_ocean`.
     """
     rng = np.random.default_rng(seed)
     north, east = float(rng.uniform(120, 260)), float(rng.uniform(160, 300))
@@ -86,7 +94,7 @@ def random_world(seed: int, *, targets: int | None = None, min_roughness_m: floa
             placed.append({"kind": "cylinder", "center": centre,
                            "radius": float(rng.uniform(1.25, 4)),
                            "height": float(rng.uniform(1, 4))})
-    return Scenario.model_validate({
+    world = Scenario.model_validate({
         "name": f"world-{seed}", "seed": seed,
         "start": [-40.0, float(rng.uniform(0, east))],
         "seabed": seabed, "targets": placed, "survey": survey,
@@ -94,3 +102,49 @@ def random_world(seed: int, *, targets: int | None = None, min_roughness_m: floa
         "frontseat": {"mission_timeout": 5400.0},
         "inspection": {"target_clearance": float(rng.uniform(10, 12))},
     })
+    if not ocean:
+        return world
+    return real_ocean(world, np.random.default_rng([seed, 3]), max_current_mps=max_current_mps,
+                      drift_pct=drift_pct, max_outliers=max_outliers,
+                      max_sound_speed_error_mps=max_sound_speed_error_mps)
+
+
+def real_ocean(world: Scenario, rng: np.random.Generator, *, max_current_mps: float = 0.5,
+               drift_pct: tuple[float, float] = (0.1, 0.6), max_outliers: float = 0.006,
+               max_sound_speed_error_mps: float = 6.0) -> Scenario:
+    """`world` in a real ocean: a current of 0-max_current_mps at any heading, with a tide in
+    some worlds (the two together never above max_current_mps); a navigation that drifts by
+    drift_pct of the distance travelled over the mission; outliers of 0-max_outliers and a
+    sound-speed error of either sign up to max_sound_speed_error_mps.
+
+    The drift has two parts. A velocity scale error s and a heading bias b put the estimate
+    off by k = hypot(s, sin b) of the distance travelled, always in the same sense: a
+    consistent distortion of the whole map, which the backseat cannot see and which moves no
+    revisit. The random walk gives the rest, by its RMS over the mission (sqrt(2 T) times its
+    density, T the survey's length at speed: most of a mission), and only it moves a target
+    seen again. Each world splits the drift between the two at random.
+    """
+    strongest = float(rng.uniform(0.0, max_current_mps))
+    heading = float(rng.uniform(0.0, 2.0 * math.pi))
+    tide = None
+    if rng.random() < TIDE_SHARE:
+        amplitude = float(rng.uniform(0.0, strongest))  # the tide's share of the strongest
+        tide = {"amplitude": amplitude, "period": TIDE_PERIOD_MISSION_S,
+                "heading": float(rng.uniform(0.0, 360.0))}
+        strongest -= amplitude
+    current = [strongest * math.cos(heading), strongest * math.sin(heading)]
+
+    drift = float(rng.uniform(*drift_pct)) / 100.0
+    consistent = drift * float(rng.uniform(0.0, 1.0))
+    split = float(rng.uniform(0.0, 2.0 * math.pi))  # between scale error and heading bias
+    speed = world.vehicle.speed
+    mission_s = sum(leg.length_m for leg in survey_legs(world)) / speed
+    walk = (drift - consistent) * speed * mission_s / math.sqrt(2.0 * mission_s)
+    navigation = {"velocity_scale_error": consistent * math.cos(split),
+                  "heading_bias": math.degrees(math.asin(consistent * math.sin(split))),
+                  "random_walk": walk}
+    multibeam = {**world.multibeam.model_dump(), "outliers": float(rng.uniform(0, max_outliers)),
+                 "sound_speed_error": float(rng.uniform(-1.0, 1.0)) * max_sound_speed_error_mps}
+    ocean = {"current": current} if tide is None else {"current": current, "tide": tide}
+    return Scenario.model_validate({**world.model_dump(), "ocean": ocean,
+                                    "navigation": navigation, "multibeam": multibeam})

@@ -17,7 +17,7 @@ from schemas.system import SYSTEM_TOPICS
 from schemas.topics import QUERIES, TOPICS
 
 REPO = Path(__file__).resolve().parents[3]
-OURS = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat")
+OURS = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat", "scoring")
 # The command line reaches every layer (lazily, per command); it is not part of the core.
 COMMAND_LINE = {"runtime.cli", "runtime.__main__"}
 
@@ -146,6 +146,10 @@ LAYERS: dict[str, frozenset[str]] = {
                                 "sim_frontseat.payload"}),
     "dune_frontseat": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
                                  "sim_frontseat.payload"}),
+    # Scoring in truth holds a report against the world the simulator knows: its payload's
+    # world and sonar, never its physics. No layer may import it (tests and bench do).
+    "scoring": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
+                          "sim_frontseat.payload"}),
 }
 # Package modules (`__init__`) that importing a module of a layer runs: no layer of their own.
 PACKAGES = {"runtime", "services", "sim_frontseat"}
@@ -191,6 +195,9 @@ def allowed(importer: str, imported: str) -> bool:
     ("dune_frontseat.service", "sim_frontseat.simulation"),
     ("dune_frontseat.service", "sim_frontseat.payload.service"),
     ("runtime.service", "dune_frontseat.dune"),
+    ("runtime.mission.run", "scoring.score"), ("sim_frontseat.frontseat", "scoring.score"),
+    ("services.detector.detect", "scoring.targets"), ("scoring.score", "sim_frontseat.vehicle"),
+    ("scoring.coverage", "runtime.mission.coverage"), ("scoring.score", "services.planner"),
 ])
 def test_an_import_up_the_layers_or_across_services_is_refused(importer, imported):
     assert not allowed(importer, imported)
@@ -203,6 +210,7 @@ def test_imports_down_the_layers_are_allowed():
     assert allowed("dune_frontseat.service", "sim_frontseat.payload.payload")
     assert allowed("sim_frontseat.service", "sim_frontseat.vehicle")
     assert allowed("services.planner.service", "runtime.service")
+    assert allowed("scoring.coverage", "sim_frontseat.payload.world")
 
 
 @pytest.mark.parametrize("module", sorted(ALL))
