@@ -66,6 +66,7 @@ bench: $(BENCH_STAMP)
 	$(BIN)/python bench/detector.py
 	$(BIN)/python bench/planner.py
 	$(BIN)/python bench/mission.py
+	$(BIN)/python bench/scoring.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

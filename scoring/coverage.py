@@ -9,7 +9,8 @@ subset is cast: beams picked from the sonar's own so that neighbouring soundings
 that the fan's outer edge moves at most that far between two cast ones. The default spacing is
 a third of a cell (well under the half cell at which a cell could fall between two soundings);
 each cast sounding stands for the beams and pings left out around it, so `min_soundings` above
-one still counts about the soundings the sonar would have made.
+one still counts about the soundings the sonar would have made. A ping over ground already
+covered (fills, passes and circles fly over the survey) is not cast at all.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ SPACING_OF_CELL = 1.0 / 3.0  # default sample spacing, as a fraction of gap_cell
 
 @dataclass(frozen=True)
 class TruthCoverage:
-    counts: np.ndarray  # (rows, cols) soundings per cell, as the sonar would have made them
+    counts: np.ndarray  # (rows, cols) soundings per cell, about the sonar's, up to min_soundings
     inside: np.ndarray  # (rows, cols) the cell's centre lies inside the area
     centers_n_m: np.ndarray
     centers_e_m: np.ndarray
@@ -80,7 +81,12 @@ def ping_times(track: Track, scenario: Scenario, timeline: list[TimelineEntry]) 
 
 def truth_coverage(track: Track, scenario: Scenario, timeline: list[TimelineEntry],
                    world: World | None = None,
-                   sample_spacing_m: float | None = None) -> TruthCoverage:
+                   sample_spacing_m: float | None = None,
+                   skip_covered: bool = True) -> TruthCoverage:
+    """Coverage of the survey area by the sonar cast from the true track. `skip_covered`:
+    a ping is not cast when every cell its fan can reach is covered already (it could not
+    change what is covered); its reach is the last cast fan's, scaled by the altitude, and a
+    cell more. Then `counts` are right up to min_soundings, not beyond."""
     world = world or World(scenario)
     mb, ins = scenario.multibeam, scenario.inspection
     spacing = sample_spacing_m or ins.gap_cell * SPACING_OF_CELL
@@ -103,33 +109,53 @@ def truth_coverage(track: Track, scenario: Scenario, timeline: list[TimelineEntr
     # A ping farther from the area than the fan reaches puts nothing in it.
     reach = mb.max_range * math.sin(half)
     near = shapely.distance(shapely.Polygon(poly), shapely.points(n, e)) <= reach
-    weight_of_ping = np.ones(pings)
     sonar = MultibeamSonar(mb, world, scenario.seed)
     if not near.any():
         return TruthCoverage(counts, inside, centers_n, centers_e, ins.min_soundings, pings, 0,
                              0, spacing)
-    n, e, d, h, weight_of_ping = n[near], e[near], d[near], h[near], weight_of_ping[near]
+    n, e, d, h = n[near], e[near], d[near], h[near]
     altitude = np.clip(world.depth_below(n, e) - d, 0.0, mb.max_range)
     beams, beam_weight = _beams(sonar.beam_angles_rad, float(altitude.max()), spacing)
     edge = float(altitude.max()) * math.tan(half)
     cast, ping_weight = _pings(n, e, h, min(edge, reach), spacing)
 
-    hits, weights = [], []
+    flat = counts.reshape(-1)
+    need = ins.min_soundings - 1e-9
+    angles = sonar.beam_angles_rad[beams]
+    cast_count, ref = 0, None  # ref: the last cast's fan, (port, starboard) reach per m altitude
     for k, w in zip(cast, ping_weight, strict=True):
+        if skip_covered and ref is not None and _all_covered(
+                flat, inside, origin, cell, n[k], e[k], float(h[k]),
+                ref[0] * altitude[k] + cell, ref[1] * altitude[k] + cell, need):
+            continue
         o = np.array([n[k], e[k], d[k]])
         dirs = sonar.directions(float(h[k]))[beams]
         r = world.cast(o, dirs, mb.max_range)
+        cast_count += 1
         ok = np.isfinite(r)
-        hits.append(o[:2] + r[ok, None] * dirs[ok, :2])
-        weights.append(beam_weight[ok] * w)
-    if hits:
-        pts, wts = np.vstack(hits), np.concatenate(weights)
+        ends = [r[i] * abs(math.sin(angles[i])) if ok[i] else reach for i in (0, -1)]
+        ref = (ends[0] / max(altitude[k], 1.0), ends[1] / max(altitude[k], 1.0))
+        pts = o[:2] + r[ok, None] * dirs[ok, :2]
         ij = np.floor((pts - origin) / cell).astype(np.int64)
-        ok = (ij[:, 0] >= 0) & (ij[:, 1] >= 0) & (ij[:, 0] < shape[0]) & (ij[:, 1] < shape[1])
-        flat = ij[ok, 0] * shape[1] + ij[ok, 1]
-        counts = np.bincount(flat, wts[ok], minlength=counts.size).reshape(shape)
+        good = (ij[:, 0] >= 0) & (ij[:, 1] >= 0) & (ij[:, 0] < shape[0]) & (ij[:, 1] < shape[1])
+        np.add.at(flat, ij[good, 0] * shape[1] + ij[good, 1], beam_weight[ok][good] * w)
     return TruthCoverage(counts, inside, centers_n, centers_e, ins.min_soundings, pings,
-                         len(cast), len(beams), spacing)
+                         cast_count, len(beams), spacing)
+
+
+def _all_covered(flat: np.ndarray, inside: np.ndarray, origin: np.ndarray, cell_m: float,
+                 north_m: float, east_m: float, heading_rad: float, port_m: float,
+                 starboard_m: float, need: float) -> bool:
+    """Whether every cell of the area under the fan's line (port_m to port, starboard_m to
+    starboard of the ping, across its heading) holds `need` soundings already."""
+    x = np.arange(-port_m, starboard_m + cell_m / 4.0, cell_m / 4.0)
+    i = np.floor((north_m - math.sin(heading_rad) * x - origin[0]) / cell_m).astype(np.int64)
+    j = np.floor((east_m + math.cos(heading_rad) * x - origin[1]) / cell_m).astype(np.int64)
+    rows, cols = inside.shape
+    ok = (i >= 0) & (j >= 0) & (i < rows) & (j < cols)
+    k = i[ok] * cols + j[ok]
+    k = k[inside.reshape(-1)[k]]
+    return bool((flat[k] >= need).all())
 
 
 def _beams(angles_rad: np.ndarray, altitude_m: float,

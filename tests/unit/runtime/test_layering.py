@@ -224,7 +224,7 @@ def test_every_import_runs_down_the_layers(module):
 
 
 @pytest.mark.parametrize("module", sorted(m for m in ALL if m.startswith(
-    ("services", "sim_frontseat", "dune_frontseat"))))
+    ("services", "sim_frontseat", "dune_frontseat", "scoring"))))
 def test_only_the_shells_touch_the_bus(module):
     # A command (`cli`) serves over the bus as a service's shell does.
     is_shell = module.endswith((".service", ".cli")) or module.endswith("__init__")

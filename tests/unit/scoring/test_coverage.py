@@ -14,8 +14,10 @@ from schemas.frontseat import Mode
 from scoring.coverage import ping_times, truth_coverage
 from scoring.tracks import Track
 from sim_frontseat.protocol.survey import lane_pieces
+from sim_frontseat.random_worlds import random_world
 from tests.helpers.budget import examples
 from tests.helpers.reports import flat_world, lawnmower, report, rows_along
+from tests.helpers.surveys import small
 
 # 22 m above a flat seabed a 120 degree fan reaches 38 m to each side; lanes 40 m apart.
 HALF_SWATH_M = 22.0 * math.tan(math.radians(60.0))
@@ -37,6 +39,16 @@ def _to_segment(north, east, a, b):
     v = b - a
     s = np.clip(((north - a[0]) * v[0] + (east - a[1]) * v[1]) / (v @ v), 0.0, 1.0)
     return np.hypot(north - a[0] - s * v[0], east - a[1] - s * v[1])
+
+
+def _abeam(north, east, a, b, margin_m=3.6):
+    """Distance from the line a-b of the points abeam of it (their foot on it `margin_m`
+    inside its ends); inf for the others."""
+    v = b - a
+    length = math.hypot(*v)
+    s = ((north - a[0]) * v[0] + (east - a[1]) * v[1]) / length
+    side = np.abs(-(north - a[0]) * v[1] + (east - a[1]) * v[0]) / length
+    return np.where((s >= margin_m) & (s <= length - margin_m), side, np.inf)
 
 
 @examples(8)
@@ -61,8 +73,12 @@ def test_a_skipped_lane_leaves_its_strip_bare(heading, pick):
         swept |= _to_segment(cov.centers_n_m, cov.centers_e_m, a, b) < HALF_SWATH_M + 4.0
     bare = cov.inside & (near < 50.0 - HALF_SWATH_M - 3.6) & ~swept
     assert bare.any() and not cov.covered[bare].any()
-    flown = cov.inside & (near > 50.0 - HALF_SWATH_M + 3.6)
-    flown &= near < 50.0 + 3.0  # and on the neighbours' own lines
+    # Beside the flown lanes (run-outs included, not past their ends: a slanting edge leaves
+    # a corner bare there), but for the strip just given, all is covered.
+    beside = np.full(near.shape, np.inf)
+    for i in range(0, len(wp) - 1, 2):
+        beside = np.minimum(beside, _abeam(cov.centers_n_m, cov.centers_e_m, wp[i], wp[i + 1]))
+    flown = cov.inside & (near > 50.0 - HALF_SWATH_M + 3.6) & (beside < HALF_SWATH_M - 3.6)
     assert cov.covered[flown].all()
     assert cov.percent() < 100.0 - 100.0 * bare.sum() / cov.cells + 1e-9
 
@@ -96,3 +112,21 @@ def test_a_shallow_track_pings_nothing():
     rows = rows_along(lawnmower(world, depth_m=0.5))
     rep = report(world, rows)
     assert len(ping_times(Track.of(rep), world, rep.timeline)) == 0
+
+
+@examples(6)
+@given(seed=st.integers(0, 2**31))
+def test_pings_left_uncast_over_covered_ground_change_nothing(seed):
+    # A random world's survey with its lane skipped, then every lane flown again (the fills
+    # and passes of a mission fly over covered ground), then the skipped one: the pings over
+    # ground already covered are not cast, and the coverage is what casting them all gives.
+    world = small(random_world(seed), 90.0, 110.0)
+    every = list(range(len(lane_pieces(world.survey.area, world.survey.lane_spacing,
+                                       math.radians(world.survey.lane_heading)))))
+    flown = lawnmower(world)
+    rows = rows_along([*flown, *lawnmower(world, every[::-1]), *flown])
+    track = Track.of(report(world, rows))
+    quick = truth_coverage(track, world, [])
+    full = truth_coverage(track, world, [], skip_covered=False)
+    assert quick.pings_cast < 0.8 * full.pings_cast
+    assert np.array_equal(quick.covered, full.covered)
