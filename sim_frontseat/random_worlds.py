@@ -18,6 +18,7 @@ TARGET_SPACING_M = 40.0  # between target centres: one inspection pass each
 EDGE_M = 15.0  # target centres are this far inside the area
 TIDE_SHARE = 0.4  # of the worlds with a current, this many also have a tide
 TIDE_PERIOD_MISSION_S = 44712.0  # the lunar M2 tide, 12.42 h
+MAX_RANDOM_WALK = 0.05  # m/sqrt(s): see real_ocean
 
 
 def random_world(seed: int, *, targets: int | None = None, min_roughness_m: float = 0.03,
@@ -121,8 +122,8 @@ def real_ocean(world: Scenario, rng: np.random.Generator, *, max_current_mps: fl
     off by k = hypot(s, sin b) of the distance travelled, always in the same sense: a
     consistent distortion of the whole map, which the backseat cannot see and which moves no
     revisit. The random walk gives the rest, by its RMS over the mission (sqrt(2 T) times its
-    density, T the survey's length at speed: most of a mission), and only it moves a target
-    seen again. Each world splits the drift between the two at random.
+    density, T the survey's length at speed: most of a mission), up to MAX_RANDOM_WALK, and
+    only it moves a target seen again. Each world splits the drift between the two at random.
     """
     strongest = float(rng.uniform(0.0, max_current_mps))
     heading = float(rng.uniform(0.0, 2.0 * math.pi))
@@ -135,11 +136,15 @@ def real_ocean(world: Scenario, rng: np.random.Generator, *, max_current_mps: fl
     current = [strongest * math.cos(heading), strongest * math.sin(heading)]
 
     drift = float(rng.uniform(*drift_pct)) / 100.0
-    consistent = drift * float(rng.uniform(0.0, 1.0))
     split = float(rng.uniform(0.0, 2.0 * math.pi))  # between scale error and heading bias
     speed = world.vehicle.speed
     mission_s = sum(leg.length_m for leg in survey_legs(world)) / speed
-    walk = (drift - consistent) * speed * mission_s / math.sqrt(2.0 * mission_s)
+    # The random walk's share, capped: a DVL-aided INS wanders little over minutes (about half
+    # a metre over the two minutes from a sighting to its pass at the cap), however far it
+    # drifts over an hour; the consistent part carries the rest.
+    per_drift = speed * mission_s / math.sqrt(2.0 * mission_s)  # m/sqrt(s) per unit of drift
+    walk = min(drift * float(rng.uniform(0.0, 1.0)) * per_drift, MAX_RANDOM_WALK)
+    consistent = drift - walk / per_drift
     navigation = {"velocity_scale_error": consistent * math.cos(split),
                   "heading_bias": math.degrees(math.asin(consistent * math.sin(split))),
                   "random_walk": walk}
