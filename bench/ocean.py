@@ -94,7 +94,8 @@ def summary(name: str, group: list[Flown]) -> str:
     tall = [t for f in group for t in f.tall]
     passes = [t.pass_distance_m for t in tall if t.pass_distance_m is not None]
     completed = sum(f.report.result == "completed" for f in group)
-    return (f"{name:>26}: {len(group):2d} worlds, {completed} completed; targets >= 1 m: {sum(t.found for t in tall)}/{len(tall)} found, "
+    return (f"{name:>26}: {len(group):2d} worlds, {completed} completed; targets >= 1 m: "
+            f"{sum(t.found for t in tall)}/{len(tall)} found, "
             f"{sum(t.inspected for t in tall)}/{len(tall)} inspected within 2 m in truth"
             f" (worst pass {max(passes, default=math.nan):.2f} m); false detections "
             f"{sum(len(f.score.false_detections) for f in group)}; coverage in truth min "
