@@ -27,18 +27,30 @@ from sim_frontseat.payload.world import World
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 from tests.helpers.timelines import differences, kept_for
 
-SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
+
+def _perfect(path: Path) -> bool:
+    """A scenario of the perfect ocean: still water, exact navigation, clean soundings."""
+    s = load_yaml(Scenario, path)
+    return s.ocean.still and s.navigation.perfect and not s.multibeam.outliers \
+        and not s.multibeam.sound_speed_error
+
+
+ALL_SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
+SCENARIOS = [p for p in ALL_SCENARIOS if _perfect(p)]  # they keep their timelines (kept/)
+OCEAN_SCENARIOS = [p for p in ALL_SCENARIOS if not _perfect(p)]  # judged in truth (scoring)
 
 
 def run_auv(scenario: Path, tmp: Path, speed: float | str = 50, timeout_s: float = 400,
-            launch: Path | None = None) -> tuple[subprocess.CompletedProcess, MissionReport]:
+            launch: Path | None = None,
+            sets: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, MissionReport]:
     tmp.mkdir(parents=True, exist_ok=True)
     report = tmp / "report.json"
     res = subprocess.run(
         auv_command("run", "--scenario", str(scenario), "--speed", str(speed), "--report",
                     str(report), "--plot", str(tmp / "map.png"), "--listen",
                     f"tcp/127.0.0.1:{free_port()}",
-                    *(("--launch", str(launch)) if launch else ())),
+                    *(("--launch", str(launch)) if launch else ()),
+                    *(a for text in sets for a in ("--set", text))),
         cwd=REPO, env=child_env(), capture_output=True, text=True, timeout=timeout_s)
     print(res.stdout[-4000:], res.stderr[-3000:])
     return res, MissionReport.model_validate_json(report.read_text())
