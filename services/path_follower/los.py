@@ -6,11 +6,16 @@ a lookahead-scaled arctangent. (Aiming along a chord to a point further round a 
 cuts the corner by metres; the tangent leaves a few decimetres, which the integral takes.)
 The integral state grows while the vehicle sits off the path, so a steady current leaves no
 steady offset; its rate shrinks with the error, which bounds the wind-up.
+
+The law asks for a course over ground; in a current the heading that makes it good is turned
+into the current by the crab (`crab_rad`, from current.py), so the integral is left only
+what the crab's estimate misses, and the law's reply in still water is unchanged.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from services.path_follower.path import Polyline
@@ -29,7 +34,8 @@ class LosParams:
 
 @dataclass(frozen=True)
 class Guidance:
-    heading_rad: float
+    heading_rad: float  # to steer: the course less the crab
+    course_rad: float  # over ground, as the law asks for it
     depth_m: float
     along_m: float
     cross_track_m: float
@@ -46,7 +52,9 @@ class IntegralLos:
         self.integral_m = 0.0
         self._last_t: float | None = None
 
-    def update(self, t_s: float, north_m: float, east_m: float) -> Guidance:
+    def update(self, t_s: float, north_m: float, east_m: float,
+               crab_rad: Callable[[float], float] | None = None) -> Guidance:
+        """`crab_rad(course)`: the crab the current asks for on that course (None: none)."""
         p, path = self.p, self.path
         dt = 0.0 if self._last_t is None else max(t_s - self._last_t, 0.0)
         self._last_t = t_s
@@ -60,10 +68,14 @@ class IntegralLos:
         self.integral_m = max(-lim, min(lim, self.integral_m))
         shifted = e + p.integral_gain * self.integral_m
         tangent = path.bearing(self.along_m, self.along_m + TANGENT_M)
-        heading = (tangent - math.atan2(shifted, delta)) % (2 * math.pi)
+        course = (tangent - math.atan2(shifted, delta)) % (2 * math.pi)
+        heading = course
+        crab = 0.0 if crab_rad is None else crab_rad(course)
+        if crab != 0.0:  # skipped, not subtracted, at none: still water's bits unchanged
+            heading = (course - crab) % (2 * math.pi)
         depth = float(path.at(self.along_m)[2])
         end = path.points[-1]
         near_end = math.hypot(end[0] - north_m, end[1] - east_m) <= p.acceptance_m
         done = path.length - self.along_m <= p.acceptance_m or (
             near_end and self.along_m > path.length / 2)
-        return Guidance(heading, depth, self.along_m, e, done)
+        return Guidance(heading, course, depth, self.along_m, e, done)

@@ -4,7 +4,9 @@ each guidance step (a setpoint from fresh navigation, progress now and then).
 `replace` drops the current path and the queue, `append` queues one after them; a path too
 degenerate to fly is refused and counted done, so that whoever waits for it is not left
 waiting. With control and nothing to fly it holds a circle of its own (`hold.py`) rather than
-fall silent; without control it sends nothing. Each decision is logged here.
+fall silent; without control it sends nothing. Each decision is logged here. Every fresh fix
+teaches the current's estimate (current.py), with or without control, across paths; the
+paths are flown crabbed against it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import structlog
 
 from schemas.nav import NavState, Setpoint
 from schemas.planning import FollowPath, PathProgress
+from services.path_follower.current import CurrentEstimate
 from services.path_follower.hold import HoldParams, OwnHold
 from services.path_follower.los import IntegralLos, LosParams
 from services.path_follower.path import Polyline
@@ -58,6 +61,7 @@ class PathQueue:
         self.active: Active | None = None
         self.waiting: deque[FollowPath] = deque()
         self.done: list[str] = []
+        self.water = CurrentEstimate()
         self._idle_said = False
         self._cross_track_m = 0.0
         self._next_progress_s = 0.0
@@ -71,12 +75,17 @@ class PathQueue:
         setpoint = None
         changed = False
         fresh = nav is not None and t_s - nav.t_s <= NAV_STALE_MISSION_S
+        if fresh:
+            assert nav is not None
+            self.water.update(nav)
         if in_control is False:
             self.hold = None
         elif active is not None and fresh:
             assert nav is not None
             self.flying()
-            g = active.los.update(nav.t_s, nav.north_m, nav.east_m)
+            surge = nav.surge_mps
+            g = active.los.update(nav.t_s, nav.north_m, nav.east_m,
+                                  lambda course: self.water.crab_rad(course, surge))
             self._cross_track_m = g.cross_track_m
             setpoint = Setpoint(t_s=t_s, heading_rad=g.heading_rad, depth_m=g.depth_m,
                                 surge_mps=active.cmd.path.speed_mps, source=source,

@@ -1,6 +1,7 @@
 """The path follower as a service: paths in, setpoints out, progress published.
 
-It answers every navigation fix with a setpoint (integral LOS along the current path), and
+It answers every navigation fix with a setpoint (integral LOS along the current path, the
+heading crabbed against the water's current as the velocity over ground shows it), and
 each setpoint says which fix it answers, so that a simulated frontseat can keep in lockstep
 with it. `replace` swaps the current path (and drops the queue), `append` queues one after
 it. While the frontseat gives it control and it has nothing to fly, it holds a circle of its
