@@ -23,6 +23,7 @@ from schemas.frontseat import Mode
 from schemas.report import MissionReport
 from schemas.scenario import BoxTarget, Scenario
 from schemas.topics import FRONTSEAT_EVENT, MISSION_STATUS
+from scoring import score
 from sim_frontseat.payload.world import World
 from tests.conftest import REPO, auv_command, child_env, free_port, join_vehicle
 from tests.helpers.timelines import differences, kept_for
@@ -177,6 +178,51 @@ def test_auv_run_completes_every_scenario(scenario_file: Path, tmp_path: Path):
     # The same mission as before the change that last meant to change none (kept/: the
     # frontseat's modes within half a second, the same targets, the same subareas).
     assert not (changed := differences(kept_for(scenario.name), report)), changed
+
+
+def navigation_model_error_m(report: MissionReport, scenario: Scenario) -> np.ndarray:
+    """How far each navigation row is from where the scenario's own error model puts it: the
+    estimate's consistent part is the map (1 + s) R(b) of the true displacement since the
+    dive, so what is left is the random walk alone."""
+    traj = np.array([r[:3] for r in report.trajectory])
+    nav = np.array(report.navigation)
+    s = scenario.navigation.velocity_scale_error
+    b = math.radians(scenario.navigation.heading_bias)
+    # Headings are clockwise from north: in [north, east] a bias b turns north towards east.
+    m = (1 + s) * np.array([[math.cos(b), -math.sin(b)], [math.sin(b), math.cos(b)]])
+    moved = (traj[:, 1:3] - traj[0, 1:3]) @ m.T + traj[0, 1:3]
+    return np.hypot(*(nav[:, 1:3] - moved).T)
+
+
+@pytest.mark.timeout(420)
+@pytest.mark.parametrize("scenario_file", OCEAN_SCENARIOS, ids=lambda p: p.stem)
+def test_in_the_real_ocean_every_target_is_found_again_and_inspected_in_truth(
+        scenario_file: Path, tmp_path: Path):
+    """The navigation drifts as the scenario says; each target is looked for again before its
+    pass and the log says where it was seen; scored against the truth, every target is found
+    and inspected within 2 m, with no false detection, coverage of at least 99 % and the limits
+    kept (scoring/)."""
+    scenario = load_yaml(Scenario, scenario_file)
+    res, report = run_auv(scenario_file, tmp_path, speed="max")
+    assert res.returncode == 0, report.reason
+    sc = score(report, scenario)
+    assert sc.passed, sc.reasons
+    assert all(t.inspected and t.pass_distance_m <= 2.0 for t in sc.targets)
+    # Navigation and truth differ, by the model the scenario gives and by no more than its
+    # random walk could add (four of its sigmas over the whole mission).
+    t_end = report.trajectory[-1][0]
+    assert [r[0] for r in report.navigation] == [r[0] for r in report.trajectory]
+    gap = np.hypot(*(np.array(report.navigation)[:, 1:3]
+                     - np.array([r[1:3] for r in report.trajectory])).T)
+    assert gap.max() > 0.5
+    walk = navigation_model_error_m(report, scenario)
+    assert walk.max() <= 4 * scenario.navigation.random_walk * math.sqrt(t_end) + 0.5
+    # Every target looked for again, and the log says where each was seen.
+    assert all(t.relocation is not None for t in report.targets), report.targets
+    log = next(tmp_path.glob("runs/*/*.log")).read_text()
+    seen = [t for t in report.targets if t.relocation.seen]
+    assert log.count('"target_relocated"') == len(seen) >= 1
+    assert report.drift is not None and report.drift.updates == len(seen)
 
 
 def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:
