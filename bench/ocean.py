@@ -28,6 +28,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from runtime import log as logging_setup  # noqa: E402
 from runtime.mission.run import run_mission  # noqa: E402
 from schemas.report import MissionReport  # noqa: E402
 from schemas.scenario import Scenario  # noqa: E402
@@ -133,6 +134,7 @@ def main() -> None:
     from runtime.clock import parse_speed
 
     speed = parse_speed(args.speed)
+    logging_setup.configure(service="bench", vehicle="auv1", level="error")
     print(f"{'world':>10} {'curr':>5} {'drft%':>5} {'walk':>5} {'out%':>5} {'c err':>6} "
           f"{'result':>10} found insp {'worst':>6} {'fd':>3} {'cov%':>6} {'LOI':>3}")
     flown = []
