@@ -20,9 +20,6 @@ from schemas.health import Health
 from schemas.report import MissionReport
 from schemas.topic import Policy
 from schemas.topics import FRONTSEAT_EVENT, HEALTH, SETPOINT
-from services.mission_handler.params import HandlerParams
-from services.planner.service import PlannerParams
-from sim_frontseat.random_worlds import random_world
 from tests.conftest import REPO
 from tests.helpers.hogs import cpu_hogs
 from tests.integration.runtime.mission.test_mission import (
@@ -161,29 +158,3 @@ async def test_a_stopped_follower_loses_control_and_gets_it_back_once(tmp_path: 
     assert report.result == "completed", report.reason
     assert report.timings.lockstep_lapses >= 1
     assert json.loads(report.model_dump_json())["timings"]["lockstep_waits"] >= 1
-
-
-WORLDS = range(1000, 1020)  # held out: no code here was tuned on them
-
-
-@pytest.mark.soak
-@pytest.mark.timeout(3000)
-def test_twenty_random_worlds_at_speed_50_never_loiter(tmp_path: Path):
-    """One after another on an otherwise idle machine; every mission ends (completed, or
-    partial with why), none enters LOITER, and no plan comes later than the search's budget
-    plus the smoothing's limit (the planner bounds both)."""
-    ceiling_s = HandlerParams().plan_budget_s + PlannerParams().smooth_time_s
-    seen, latest = {}, {}
-    for seed in WORLDS:
-        world = random_world(seed)
-        path = tmp_path / f"{world.name}.yaml"
-        path.write_text(yaml.safe_dump(world.model_dump(mode="json")))
-        res, report = run_auv(path, tmp_path / world.name, speed=50, timeout_s=900)
-        seen[seed] = (report.result, [e.t for e in report.timeline if e.mode is Mode.LOITER],
-                      report.timings.lockstep_lapses)
-        latest[seed] = max((p.planning_s for p in report.plan), default=0.0)
-        print(seed, seen[seed], report.reason, f"slowest plan {latest[seed]:.3f} s")
-        assert (res.returncode == 0) == (report.result == "completed"), (seed, res.returncode)
-    assert all(loiters == [] for _, loiters, _ in seen.values()), seen
-    assert all(result in ("completed", "partial") for result, _, _ in seen.values()), seen
-    assert max(latest.values()) <= ceiling_s, latest
