@@ -158,11 +158,17 @@ def check_mission(report: MissionReport, scenario: Scenario, tmp: Path,
     if report.trajectory_source == "estimate":
         assert [list(r) for r in report.navigation] == [list(r[:3]) for r in report.trajectory]
     else:
-        # Ours comes up where the operator looks: within the loiter circle's diameter of
-        # where SURFACE began (design 4.4), a 1 Hz row's run (1.5 m) allowed either end.
-        began = min(report.trajectory, key=lambda r: abs(r[0] - report.timeline[-2].t))
-        radius = max(scenario.frontseat.loiter_radius, v.min_turn_radius)
-        assert math.dist(began[1:3], report.trajectory[-1][1:3]) <= 2 * radius + 2 * v.speed
+        assert_surfaced_near(report, scenario)
+
+
+def assert_surfaced_near(report: MissionReport, scenario: Scenario) -> None:
+    """Ours comes up where the operator looks: within the loiter circle's diameter of where
+    SURFACE began (design 4.4), in truth, a 1 Hz row's run allowed either end."""
+    v = scenario.vehicle
+    assert report.timeline[-2].mode is Mode.SURFACE
+    began = min(report.trajectory, key=lambda r: abs(r[0] - report.timeline[-2].t))
+    radius = max(scenario.frontseat.loiter_radius, v.min_turn_radius)
+    assert math.dist(began[1:3], report.trajectory[-1][1:3]) <= 2 * radius + 2 * v.speed
 
 
 @pytest.mark.timeout(420)
@@ -223,6 +229,7 @@ def test_in_the_real_ocean_every_target_is_found_again_and_inspected_in_truth(
     seen = [t for t in report.targets if t.relocation.seen]
     assert log.count('"target_relocated"') == len(seen) >= 1
     assert report.drift is not None and report.drift.updates == len(seen)
+    assert_surfaced_near(report, scenario)
 
 
 def tiny_scenario(tmp: Path) -> tuple[Path, Scenario]:

@@ -18,7 +18,7 @@ from services.mission_handler.params import HandlerParams
 from services.planner.service import PlannerParams
 from sim_frontseat.random_worlds import random_world
 from tests.conftest import REPO
-from tests.integration.runtime.mission.test_mission import run_auv
+from tests.integration.runtime.mission.test_mission import assert_surfaced_near, run_auv
 
 WORLDS = range(1000, 1020)  # held out: no code here was tuned on them
 TALL_M = 1.0
@@ -45,6 +45,7 @@ def test_twenty_ocean_worlds_find_and_inspect_every_target_in_truth(tmp_path: Pa
         print(seed, report.result, sc.passed, sc.reasons, f"slowest plan {latest[seed]:.3f} s")
         assert (res.returncode == 0) == (report.result == "completed"), (seed, res.returncode)
         assert not [e for e in report.timeline if e.mode is Mode.LOITER], seed
+        assert_surfaced_near(report, world)
     tall = [t for sc in scores.values() for t in sc.targets if t.height_m >= TALL_M]
     assert tall, "the worlds held no target"
     assert all(t.found for t in tall), [(s, t) for s, sc in scores.items() for t in sc.targets
