@@ -1,7 +1,8 @@
 """Where the detector's robustness to the multibeam's artefacts stops: spikes along the beam
 and a sound-speed error's smile (design 4.2), swept over seeded random worlds, with no bus.
 
-    .venv/bin/python bench/artefacts.py [--worlds 8] [--first-seed 7000] [--workers 2]
+    .venv/bin/python bench/artefacts.py [--worlds 24] [--first-seed 7000] [--workers 2]
+                                        [--only-guarantee]
 
 Each world (random_worlds, cropped to 90 x 110 m with its targets moved in and the middle
 lane skipped when it skips one: tests/helpers/artefacts.py) is surveyed lane by lane, clean
@@ -9,6 +10,8 @@ and under each artefact, and detected. Prints a row per artefact: targets found 
 stands (false), targets at least 1 m tall found clean but not now (missed), gap cells the
 spikes hid (gaps of the real returns alone that the artefacted survey calls covered), and gap
 cells changed elsewhere than on a clean gap's edge (new or lost), with the detection time.
+--only-guarantee sweeps only what the guarantee covers (0.5 % spikes, 5 m/s either way, both
+together) and its first steps beyond (1 % spikes, 10 m/s).
 """
 
 from __future__ import annotations
@@ -66,7 +69,14 @@ def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
     return hit, len(found.targets) - len(used)
 
 
-def one_world(seed: int) -> list[tuple[float, float, int, int, int, int, float]]:
+ALL = ([(x, 0.0) for x in OUTLIERS] + [(0.0, e) for e in SOUND_SPEED_ERRORS_MPS]
+       + [(0.005, 5.0), (0.005, -5.0)])
+GUARANTEE = [(0.005, 0.0), (0.01, 0.0), (0.0, -10.0), (0.0, -5.0), (0.0, 5.0), (0.0, 10.0),
+             (0.005, 5.0), (0.005, -5.0)]
+
+
+def one_world(seed: int, artefacts: tuple[tuple[float, float], ...] = tuple(ALL),
+              ) -> list[tuple[float, float, int, int, int, int, float]]:
     """(outliers, error, false, missed, hidden, changed off the edge, detect s) per artefact."""
     w = cropped(random_world(seed, targets=3))
     world = World(w)
@@ -77,9 +87,7 @@ def one_world(seed: int) -> list[tuple[float, float, int, int, int, int, float]]
     four = ndimage.generate_binary_structure(2, 1)
     edge = ndimage.binary_dilation(gap0, four) & ndimage.binary_dilation(~gap0, four)
     rows = []
-    for a in ([Artefacts(x, 0.0) for x in OUTLIERS]
-              + [Artefacts(0.0, e) for e in SOUND_SPEED_ERRORS_MPS]
-              + [Artefacts(0.005, 5.0), Artefacts(0.005, -5.0)]):
+    for a in (Artefacts(x, e) for x, e in artefacts):
         s = lane_survey(w, a, world)
         found, gap, took = detected(w, s.soundings)
         _, real, _ = detected(w, s.seabed)
@@ -93,24 +101,27 @@ def one_world(seed: int) -> list[tuple[float, float, int, int, int, int, float]]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--worlds", type=int, default=8)
+    ap.add_argument("--worlds", type=int, default=24)
     ap.add_argument("--first-seed", type=int, default=7000)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--only-guarantee", action="store_true")
     args = ap.parse_args()
     started = time.perf_counter()
+    seeds = range(args.first_seed, args.first_seed + args.worlds)
+    sweep = tuple(GUARANTEE if args.only_guarantee else ALL)
     with ProcessPoolExecutor(args.workers) as pool:
-        per_world = list(pool.map(one_world, range(args.first_seed,
-                                                   args.first_seed + args.worlds)))
+        per_world = list(pool.map(one_world, seeds, [sweep] * len(seeds)))
     print(f"{args.worlds} worlds, each clean and under {len(per_world[0])} artefacts, in "
           f"{time.perf_counter() - started:.0f} s\n")
     print(f"{'outliers':>9}{'c err m/s':>10}{'false':>7}{'missed':>8}{'hidden':>8}"
-          f"{'gap off edge':>14}{'worlds hit':>12}{'detect ms':>11}")
+          f"{'gap off edge':>14}{'worlds hit':>12}{'detect ms':>11}  worlds")
     for k, row in enumerate(per_world[0]):
         rs = [w[k] for w in per_world]
         bad = sum(any(r[2:6]) for r in rs)
         print(f"{row[0]:>9.3f}{row[1]:>10.0f}{sum(r[2] for r in rs):>7}"
               f"{sum(r[3] for r in rs):>8}{sum(r[4] for r in rs):>8}{sum(r[5] for r in rs):>14}"
-              f"{bad:>12}{1e3 * float(np.median([r[6] for r in rs])):>11.0f}")
+              f"{bad:>12}{1e3 * float(np.median([r[6] for r in rs])):>11.0f}"
+              f"  {' '.join(str(s) for s, r in zip(seeds, rs, strict=True) if any(r[2:6]))}")
 
 
 if __name__ == "__main__":

@@ -22,8 +22,11 @@ from schemas.detection import CoverageGap, DetectedTarget
 from schemas.geometry import as_polygon, contains
 from services.detector.gaps import find_gaps
 from services.detector.identity import Identities
+from services.detector.passes import SMILE_ALLOWANCE, view
 from services.detector.planes import (
     MIN_FIT_POINTS,
+    NEIGHBOUR_RADIUS,
+    UNDER_SEABED_M,
     Grid,
     OwnFit,
     PlaneFit,
@@ -50,17 +53,6 @@ RIM_SIGMAS = 5.0
 LINK_SPACINGS = 2.0
 LINK_PINGS = 1.5
 MIN_LINK_M = 0.5
-# A sounding this far under its cell's seabed plane is no echo of the seabed: nothing real
-# lies beneath it, and a spike (a return from anywhere along the beam, fish, bubbles,
-# multipath) lands there when its range runs past the seabed, carried outwards along the beam,
-# often into the unsounded strip beyond the swath. Such soundings do not make a cell covered.
-# Real soundings stay well inside it: range noise (4 sigma of 0.1 m), a plane filled across
-# a few cells of a hill, and the smile of a 5 m/s sound-speed error at a 65 degree beam, which
-# drops the outermost soundings under the plane of the inner ones by some 0.5 m at 40 m of
-# altitude. A spike past the seabed by less still counts, but it lies within tan(beam angle)
-# times this of the real soundings beside it, so it can only hide a gap cell it nearly
-# touches.
-UNDER_SEABED_M = 1.0
 
 
 @dataclass
@@ -119,6 +111,7 @@ class Detection:
         self._cand_cells = np.zeros(0, dtype=np.int64)
         self._cand_pts = np.zeros((0, 3))
         self._cand_height = np.zeros(0, np.float32)
+        self._cand_arrival = np.zeros(0, np.int64)
         # Soundings per cell that may be seabed (not too far under its plane, see
         # UNDER_SEABED_M), from the last update: what coverage counts.
         self._seabed_counts = np.zeros(self.grid.size, dtype=np.int64)
@@ -206,7 +199,7 @@ class Detection:
         """The listed cells' candidate soundings and seabed counts, from the final planes."""
         if not len(cells):
             return
-        b, pts = self.store.gather(cells)
+        b, pts, arrival = self.store.gather_arrivals(cells)
         height = plane_depth(fit.planes.reshape(-1, 3), b) - b.depth_m
         keep = height > np.repeat(self.rim_m(fit).astype(np.float32), b.counts)
         on_seabed = b.cell[height > -UNDER_SEABED_M]
@@ -217,6 +210,7 @@ class Detection:
         self._cand_cells = cand_cells[order]
         self._cand_pts = np.concatenate([self._cand_pts[~stale], pts[keep]])[order]
         self._cand_height = np.concatenate([self._cand_height[~stale], height[keep]])[order]
+        self._cand_arrival = np.concatenate([self._cand_arrival[~stale], arrival[keep]])[order]
 
     def _targets(self, fit: PlaneFit) -> tuple[list[TargetBox], list[Evidence]]:
         """The significant boxes centred in the area, and the evidence of those judged not."""
@@ -228,24 +222,58 @@ class Detection:
             return pts[:, :2].astype(np.float64), height.astype(np.float64)
 
         pts = self._cand_pts
+        members: list[np.ndarray] = []
         boxes = find_targets(pts[:, :2].astype(np.float64), pts[:, 2].astype(np.float64),
                              self._cand_height.astype(np.float64), self.min_target_height,
-                             self._link_m(), surroundings)
+                             self._link_m(), surroundings, members=members)
         if boxes:
             centres = np.array([b.center_ne_m for b in boxes])
             inside = contains(self.poly, centres[:, 0], centres[:, 1])
-            boxes = [b for b, ok in zip(boxes, inside, strict=True) if ok]
+            picked = [(b, m) for b, m, ok in zip(boxes, members, inside, strict=True) if ok]
+            boxes, members = [b for b, _ in picked], [m for _, m in picked]
         kept, rejected = [], []
-        for box in boxes:
-            # Centres kept are inside the area, so inside the grid.
-            cell = int(cell_ids(self.grid, np.array([box.center_ne_m]))[0])
-            evidence = Evidence(box, float(fit.local_noise_m.ravel()[cell]),
-                                self._density(cell), self.min_target_height)
-            if judge(evidence):
+        for box, idx in zip(boxes, members, strict=True):
+            if judge(evidence := self._evidence(fit, box, idx)):
                 kept.append(box)
             else:
                 rejected.append(evidence)
         return kept, rejected
+
+    def _evidence(self, fit: PlaneFit, box: TargetBox, idx: np.ndarray) -> Evidence:
+        """What a box offers, its soundings (candidate indices) `idx`, judged pass by pass.
+
+        Noise about one plane that a pass's steady offset inflates past SMILE_ALLOWANCE is
+        scaled back to that allowance: the smile is a smooth bias of each pass, not random
+        scatter, and an object's top rises above each pass's own seabed by its height whatever
+        the bias. The box's height is the one each pass saw, above its own sheet: a smile's
+        sheet then stands nowhere, and an object on it stands its own height.
+        """
+        g = self.grid
+        # Centres kept are inside the area, so inside the grid.
+        cell = int(cell_ids(g, np.array([box.center_ne_m]))[0])
+        noise = float(fit.local_noise_m.ravel()[cell])
+        i, j = divmod(cell, g.cols)
+        r = NEIGHBOUR_RADIUS  # the block whose trusted cells make the local noise
+        ii, jj = np.meshgrid(np.arange(max(i - r, 0), min(i + r + 1, g.rows)),
+                             np.arange(max(j - r, 0), min(j + r + 1, g.cols)), indexing="ij")
+        block = (ii * g.cols + jj).ravel()
+        b, _, arrival = self.store.gather_arrivals(block)
+        height = (plane_depth(fit.planes.reshape(-1, 3), b) - b.depth_m).astype(np.float64)
+        seabed = height <= np.repeat(self.rim_m(fit), b.counts)
+        trusted = block[np.isfinite(fit.seabed_noise_m.ravel()[block])]
+        passes = view(b.cell, arrival, height, seabed, trusted, noise)
+        noise /= max(1.0, passes.inflation / SMILE_ALLOWANCE)
+        # Each of the box's soundings found in the block by its cell and arrival (both sorted).
+        span = self.store.arrived + 1
+        key = b.cell.astype(np.int64) * span + arrival
+        want = self._cand_cells[idx] * span + self._cand_arrival[idx]
+        at = np.minimum(np.searchsorted(key, want), max(len(key) - 1, 0))
+        found = key[at] == want if len(key) else np.zeros(len(want), bool)
+        sheet = np.where(found, passes.sheet_offset_m()[at] if len(key) else 0.0, 0.0)
+        seen = None
+        if np.any(sheet != 0.0):
+            seen = float(np.median(self._cand_height[idx].astype(np.float64) - sheet))
+        return Evidence(box, noise, self._density(cell), self.min_target_height, seen)
 
     def _gaps(self) -> list[CoverageGap]:
         g = self.grid

@@ -43,6 +43,18 @@ BELOW_PENALTY = 3
 # A cell needs this many soundings (and inliers) for a plane of its own: three define a plane,
 # the rest make the inlier count and the slope mean something (slope error ~ sigma / sqrt(n)).
 MIN_FIT_POINTS = 10
+# A sounding this far under its cell's seabed plane is no echo of the seabed: nothing real
+# lies beneath it, and a spike (a return from anywhere along the beam, fish, bubbles,
+# multipath) lands there when its range runs past the seabed, carried outwards along the beam,
+# often into the unsounded strip beyond the swath. Such soundings do not make a cell covered.
+# Real soundings stay well inside it: range noise (4 sigma of 0.1 m), a plane filled across
+# a few cells of a hill, and the smile of a 5 m/s sound-speed error at a 65 degree beam, which
+# drops the outermost soundings under the plane of the inner ones by some 0.5 m at 40 m of
+# altitude. A spike past the seabed by less still counts, but it lies within tan(beam angle)
+# times this of the real soundings beside it, so it can only hide a gap cell it nearly
+# touches. Nor do they make a cell any less clear (see _ransac): they say nothing of whether
+# one plane holds its seabed.
+UNDER_SEABED_M = 1.0
 # Hypotheses from nearly collinear triples, or steeper than 45 degrees (a target's wall, not a
 # seabed), are not considered.
 MIN_TRIANGLE_M2 = 0.05
@@ -231,6 +243,7 @@ class PlaneFit:
     lifted: np.ndarray  # (rows, cols) bool: its own plane sat above its neighbours' (a target)
     noise_m: float  # median of the trusted cells' noise: the survey's, for the report
     local_noise_m: np.ndarray  # (rows, cols): the median noise of the trusted cells around
+    seabed_noise_m: np.ndarray  # (rows, cols): each trusted cell's own noise, NaN elsewhere
 
 
 def plane_depth(planes_flat: np.ndarray, b: Binned) -> np.ndarray:
@@ -310,7 +323,13 @@ def _ransac(
     out = hyp[rows, best].astype(np.float64)
     top = score[best, rows]
     out[top < 3] = np.nan
-    clear = top >= CLEAR_FRACTION * SCORE_POINTS
+    # Spikes past the seabed (UNDER_SEABED_M under the best plane) are left out of the share it
+    # must hold: a few of them in a subsample of 32 would otherwise cost a bare cell its place
+    # among the voters and trusted cells, and the neighbour check at a swath's edge, with few
+    # voters left, then swings on them.
+    far = np.count_nonzero(out[:, :1] + out[:, 1:2] * ex + out[:, 2:3] * ey - ez
+                           < -UNDER_SEABED_M, axis=1)
+    clear = top + BELOW_PENALTY * far >= CLEAR_FRACTION * (SCORE_POINTS - far)
     unclear = np.flatnonzero(~clear)
     if len(unclear):
         out[unclear] = _ransac_thorough(b, cells[unclear], tau_m, (key[0], key[1] + 2))
@@ -613,7 +632,7 @@ def settle(grid: Grid, own: OwnFit, soundings_of: Callable[[np.ndarray], Binned]
         if own.ok.any():
             planes[..., 0] = float(np.median(own.planes[own.ok, 0]))
     return PlaneFit(planes=planes, own=valid, lifted=lifted, noise_m=overall,
-                    local_noise_m=local_noise(seabed_noise, overall))
+                    local_noise_m=local_noise(seabed_noise, overall), seabed_noise_m=seabed_noise)
 
 
 def local_noise(noise: np.ndarray, fallback_m: float) -> np.ndarray:

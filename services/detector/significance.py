@@ -14,6 +14,10 @@ kept. Measured over 2.4 km2 of target-free rough seabed (bench/detection_quality
 clusters reach a median of 7.4 sigma; real objects 1 m tall stand at 10 sigma or more, and
 SIGNIFICANCE = 8.5 sits between them. The count rule removes sparse clusters that chance
 draws across a wide box (a few echoes that link up), which a real object's top never is.
+
+Under a sound-speed error the swaths' smiled sheets are judged pass by pass (see passes): the
+noise is what each pass scatters about its own sheet, and the height what each pass saw above
+its own sheet, so that a sheet is no object and its offset no noise.
 """
 
 from __future__ import annotations
@@ -34,6 +38,13 @@ class Evidence:
     noise_m: float  # the local seabed noise around it
     density_per_m2: float  # soundings per m^2 of the seabed around it
     min_height_m: float
+    # Its median height above the seabed as each pass saw it (see passes), when a pass's
+    # sheet stands off the plane there; else the box's, above the plane.
+    seen_height_m: float | None = None
+
+    @property
+    def median_height_m(self) -> float:
+        return self.box.median_height_m if self.seen_height_m is None else self.seen_height_m
 
     @property
     def threshold_m(self) -> float:
@@ -47,8 +58,8 @@ class Evidence:
 
     def why_not(self) -> str | None:
         """None for a target; otherwise what it lacks."""
-        if self.box.median_height_m <= self.threshold_m:
-            return (f"median height {self.box.median_height_m:.2f} m is not above "
+        if self.median_height_m <= self.threshold_m:
+            return (f"median height {self.median_height_m:.2f} m is not above "
                     f"{self.threshold_m:.2f} m (noise {self.noise_m:.3f} m)")
         if self.box.points < COUNT_SHARE * self.expected_points:
             return (f"{self.box.points} soundings where a real object of its size would give "

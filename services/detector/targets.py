@@ -182,6 +182,7 @@ def find_targets(
     link_m: float,
     surroundings: Surroundings | None = None,
     min_points: int = MIN_TARGET_POINTS,
+    members: list[np.ndarray] | None = None,
 ) -> list[TargetBox]:
     """Objects among candidate soundings (those above the lower of the two thresholds).
 
@@ -192,7 +193,8 @@ def find_targets(
     The box is drawn around the cluster's upper half (soundings at least half as high as its
     top): lower down, a wall is only hit by the outermost beams of a far lane, whose range
     noise is mostly horizontal and would widen the box. With `surroundings` it is then grown
-    halfway to the lower soundings around it (see grow_to_seabed).
+    halfway to the lower soundings around it (see grow_to_seabed). A `members` list is given
+    each box's soundings (indices into the inputs), in the boxes' order.
     """
     xyz = np.column_stack([ne, depth_m])
     labels = cluster(xyz, link_m)
@@ -206,7 +208,7 @@ def find_targets(
     keep = np.flatnonzero((sizes >= min_points) & (tallest > min_height_m))
     order = member[np.argsort(lab, kind="stable")]
     starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
-    out = []
+    out, held = [], []
     for lab in keep:
         idx = order[starts[lab] : starts[lab] + sizes[lab]]
         # Half of a robust top height: the 90th percentile, not a noise spike.
@@ -234,5 +236,8 @@ def find_targets(
                 upper_height_m=2.0 * half,
             )
         )
-    out.sort(key=lambda t: -t.points)
-    return out
+        held.append(idx)
+    rank = sorted(range(len(out)), key=lambda k: -out[k].points)
+    if members is not None:
+        members.extend(held[k] for k in rank)
+    return [out[k] for k in rank]

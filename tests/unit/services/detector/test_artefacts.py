@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, given
+from hypothesis import HealthCheck, example, given
 from hypothesis import strategies as st
 from scipy import ndimage
 
@@ -104,6 +104,10 @@ def world_of(seed: int) -> Scenario:
 @examples(8, suppress=SLOW)
 @given(seed=st.integers(0, 2**16), outliers=st.floats(0.0, 0.005),
        sound_speed_error=st.floats(-5.0, 5.0))
+# World 7000's 1.1 m cylinder stands where two swaths overlap: at +5 m/s their smiled sheets
+# lie a few tenths apart and, taken for noise, lifted its significance threshold past it.
+@example(seed=7000, outliers=0.0, sound_speed_error=5.0)
+@example(seed=7000, outliers=0.005, sound_speed_error=5.0)
 def test_spikes_and_a_smile_make_no_target_and_lose_none(seed, outliers, sound_speed_error):
     w = world_of(seed)
     world = World(w)
@@ -144,3 +148,26 @@ def test_the_smile_moves_a_gaps_edge_at_most_and_makes_no_new_one(seed, sound_sp
     edge = ndimage.binary_dilation(gap0, four) & ndimage.binary_dilation(~gap0, four)
     assert not ((gap0 != gap1) & ~edge).any()
     assert len(smiled.gaps) == len(clean.gaps)
+
+
+
+def test_a_cylinder_where_two_smiled_swaths_overlap_is_kept_and_their_sheets_are_not_targets():
+    """World 7000 at +5 m/s: its 1.1 m cylinder lies where two swaths overlap, whose sheets
+    the smile sets a few tenths of a metre apart. Taken for noise, that spread lifted the
+    significance threshold past the cylinder; judged on the noise about each pass's own sheet,
+    it is kept. The sheets that stand off the seabed plane as clusters of their own (elsewhere
+    in the overlaps) are judged at the height each pass saw them at, and stay rejected."""
+    w = world_of(7000)
+    world = World(w)
+    low = min(range(len(w.targets)), key=lambda k: height_m(w.targets[k]))
+    assert height_m(w.targets[low]) >= 1.0
+    clean, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    smiled, _ = detected(w, lane_survey(w, Artefacts(0.0, 5.0), world).soundings)
+    assert matched(w, clean)[0][low]
+    seen, false = matched(w, smiled)
+    assert seen[low], [e.why_not() for e in smiled.rejected]
+    assert false == 0
+    h = w.inspection.min_target_height
+    sheets = [e for e in smiled.rejected if e.box.median_height_m > 0.8 * h]
+    assert sheets
+    assert np.median([e.median_height_m for e in sheets]) < 0.5 * h
