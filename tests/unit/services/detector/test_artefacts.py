@@ -108,6 +108,10 @@ def world_of(seed: int) -> Scenario:
 # lie a few tenths apart and, taken for noise, lifted its significance threshold past it.
 @example(seed=7000, outliers=0.0, sound_speed_error=5.0)
 @example(seed=7000, outliers=0.005, sound_speed_error=5.0)
+# World 7008's skipped lane: a few spikes far under the seabed in the cells along its edge once
+# made them unclear, the neighbour check there swung, and a two-ping cell took a plane 0.5 m
+# too deep, its seabed standing as a target.
+@example(seed=7008, outliers=0.005, sound_speed_error=0.0)
 def test_spikes_and_a_smile_make_no_target_and_lose_none(seed, outliers, sound_speed_error):
     w = world_of(seed)
     world = World(w)
