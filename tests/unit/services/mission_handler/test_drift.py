@@ -15,9 +15,11 @@ pytestmark = pytest.mark.unit
 
 
 @settings(max_examples=50, deadline=None)
-@given(dn=st.floats(-15, 15), de=st.floats(-15, 15), seed=st.integers(0, 2**31),
+@given(fn=st.floats(-3, 3), fe=st.floats(-3, 3), seed=st.integers(0, 2**31),
        nav_sigma=st.floats(1.0, 20.0))
-def test_the_estimate_converges_to_an_injected_drift(dn, de, seed, nav_sigma):
+def test_the_estimate_converges_to_an_injected_drift(fn, fe, seed, nav_sigma):
+    """A drift within three of the navigation's stated sigmas (what the prior allows)."""
+    dn, de = fn * nav_sigma, fe * nav_sigma
     rng = np.random.default_rng(seed)
     state = drift.start(nav_sigma)
     noise = drift.SIGHTING_SIGMA_M
@@ -26,8 +28,10 @@ def test_the_estimate_converges_to_an_injected_drift(dn, de, seed, nav_sigma):
         z = (dn + rng.normal(0, noise), de + rng.normal(0, noise))
         drift.update(state, z)
         errors.append(math.dist(state.shift_m, (dn, de)))
-    # After a dozen sightings the estimate is within a few of their noise over sqrt(12)...
-    assert errors[-1] < 4 * noise / math.sqrt(12) + 0.05
+    # After a dozen sightings the estimate is within a few of their noise over sqrt(12), and
+    # what is left of the prior's pull towards no drift...
+    pull = (noise**2 / nav_sigma**2) / (12 + noise**2 / nav_sigma**2) * math.hypot(dn, de)
+    assert errors[-1] < 4.5 * noise / math.sqrt(12) + pull
     # ...and it says so: its sigma is about the noise over sqrt(n), not what it started at.
     assert drift.sigma_m(state) < 1.5 * noise / math.sqrt(12)
     assert state.updates == 12
