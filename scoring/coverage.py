@@ -85,8 +85,10 @@ def truth_coverage(track: Track, scenario: Scenario, timeline: list[TimelineEntr
                    skip_covered: bool = True) -> TruthCoverage:
     """Coverage of the survey area by the sonar cast from the true track. `skip_covered`:
     a ping is not cast when every cell its fan can reach is covered already (it could not
-    change what is covered); its reach is the last cast fan's, scaled by the altitude, and a
-    cell more. Then `counts` are right up to min_soundings, not beyond."""
+    change what is covered). Its reach is bounded for certain: every beam is in the plane
+    across the heading and no return lies deeper than the deepest seabed round the area, so no
+    sounding lands farther across than that depth below the sonar times the tangent of the
+    outermost beam. Then `counts` are right up to min_soundings, not beyond."""
     world = world or World(scenario)
     mb, ins = scenario.multibeam, scenario.inspection
     spacing = sample_spacing_m or ins.gap_cell * SPACING_OF_CELL
@@ -121,26 +123,34 @@ def truth_coverage(track: Track, scenario: Scenario, timeline: list[TimelineEntr
 
     flat = counts.reshape(-1)
     need = ins.min_soundings - 1e-9
-    angles = sonar.beam_angles_rad[beams]
-    cast_count, ref = 0, None  # ref: the last cast's fan, (port, starboard) reach per m altitude
+    deepest = _deepest_m(scenario, poly, reach)
+    cast_count = 0
     for k, w in zip(cast, ping_weight, strict=True):
-        if skip_covered and ref is not None and _all_covered(
-                flat, inside, origin, cell, n[k], e[k], float(h[k]),
-                ref[0] * altitude[k] + cell, ref[1] * altitude[k] + cell, need):
+        across = min(reach, max(deepest - d[k], 0.0) * math.tan(half)) + cell / 4.0
+        if skip_covered and _all_covered(flat, inside, origin, cell, n[k], e[k], float(h[k]),
+                                         across, across, need):
             continue
         o = np.array([n[k], e[k], d[k]])
         dirs = sonar.directions(float(h[k]))[beams]
         r = world.cast(o, dirs, mb.max_range)
         cast_count += 1
         ok = np.isfinite(r)
-        ends = [r[i] * abs(math.sin(angles[i])) if ok[i] else reach for i in (0, -1)]
-        ref = (ends[0] / max(altitude[k], 1.0), ends[1] / max(altitude[k], 1.0))
         pts = o[:2] + r[ok, None] * dirs[ok, :2]
         ij = np.floor((pts - origin) / cell).astype(np.int64)
         good = (ij[:, 0] >= 0) & (ij[:, 1] >= 0) & (ij[:, 0] < shape[0]) & (ij[:, 1] < shape[1])
         np.add.at(flat, ij[good, 0] * shape[1] + ij[good, 1], beam_weight[ok][good] * w)
     return TruthCoverage(counts, inside, centers_n, centers_e, ins.min_soundings, pings,
                          cast_count, len(beams), spacing)
+
+
+def _deepest_m(scenario: Scenario, poly: np.ndarray, reach_m: float) -> float:
+    """A depth no seabed reaches within `reach_m` of the area: the smooth seabed's deepest on a
+    2 m grid, plus its roughness many times over and the grid's own slack."""
+    lo, hi = poly.min(axis=0) - reach_m, poly.max(axis=0) + reach_m
+    gn, ge = np.meshgrid(np.arange(lo[0], hi[0] + 2.0, 2.0), np.arange(lo[1], hi[1] + 2.0, 2.0))
+    sb = scenario.seabed
+    slack = 2.0 * (abs(sb.slope[0]) + abs(sb.slope[1])) + 0.5
+    return float(np.max(sb.depth_at(gn, ge))) + 6.0 * sb.roughness + slack
 
 
 def _all_covered(flat: np.ndarray, inside: np.ndarray, origin: np.ndarray, cell_m: float,

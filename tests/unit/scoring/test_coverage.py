@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from schemas.frontseat import Mode
@@ -116,6 +116,7 @@ def test_a_shallow_track_pings_nothing():
 
 @examples(6)
 @given(seed=st.integers(0, 2**31))
+@example(seed=316)  # the reach of the last fan cast, scaled by altitude, was no bound
 def test_pings_left_uncast_over_covered_ground_change_nothing(seed):
     # A random world's survey with its lane skipped, then every lane flown again (the fills
     # and passes of a mission fly over covered ground), then the skipped one: the pings over
