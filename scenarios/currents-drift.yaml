@@ -3,8 +3,11 @@
 # speed scale error, a 0.13 degree heading bias and a 0.05 m/sqrt(s) random walk), 0.1 % of
 # the soundings spikes and the sound speed 3 m/s off (a smile at the swath's edges). The
 # backseat must find each target again before its pass and fill the gaps where they really are.
+# Seed 8: its random walk moves the two targets 2.6 and 3.1 m between the survey and their
+# passes, as it does for most seeds (for 78 % of seeds 0-299, one target or both move more than
+# 2 m); the paper's seed 7 happens to move them only 1.4 and 0.6 m.
 name: currents-drift
-seed: 7
+seed: 8
 start: [-30.0, 0.0]
 vehicle:
   speed: 1.5
