@@ -90,5 +90,7 @@ class Relocation(Message):
     seen: bool
     center_m: NorthEast | None = Field(None, description="[north, east] of the box seen, m")
     top_depth_m: float | None = None
+    size_m: tuple[float, float, float] | None = Field(
+        None, description="[length, width, height] of the box seen, m")
     points: int = Field(0, ge=0, description="soundings of the target seen again")
     reason: str = Field("", max_length=300, description="why not seen, when not")

@@ -23,6 +23,7 @@ class Sighting:
     seen: bool
     center_ne_m: tuple[float, float] | None = None
     top_depth_m: float | None = None
+    size_m: tuple[float, float, float] | None = None
     points: int = 0
     reason: str = ""
 
@@ -60,4 +61,5 @@ def relocate(soundings: np.ndarray, expected_ne_m: tuple[float, float], radius_m
                                        f"{len(pts)} soundings" + (f"; saw {', '.join(sizes)}"
                                                                   if sizes else "")))
     t = found.targets[best[1]]
-    return Sighting(True, center_ne_m=t.center_m, top_depth_m=t.top_depth_m, points=t.points)
+    return Sighting(True, center_ne_m=t.center_m, top_depth_m=t.top_depth_m, size_m=t.size_m,
+                    points=t.points)

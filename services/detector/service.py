@@ -80,6 +80,7 @@ def _relocate(soundings: np.ndarray, request: RelocateRequest, spec: MissionSpec
                     ping_spacing_m=spec.vehicle.speed / spec.multibeam.rate, seed=seed)
     return Relocation(t_s=request.t_s, target_id=request.target_id, seen=seen.seen,
                       center_m=seen.center_ne_m, top_depth_m=seen.top_depth_m,
+                      size_m=seen.size_m,
                       points=seen.points, reason=seen.reason[:300])
 
 

@@ -27,6 +27,9 @@ SEARCH_SIGMAS = 3.0  # the target is looked for this many sigmas of the drift ro
 SEARCH_MARGIN_M = 4.0  # and this much more: the boxes' own jitter
 WIDEN_SIGMAS = 2.0  # fill lanes reach this many sigmas of the drift past their gap
 SOUNDINGS_BEFORE_MISSION_S = 60.0  # a sighting uses the pings of its line and of this before it
+# A box seen again says where the object is along its axis only when it is as long as the
+# survey's within this much: its centre is then off by at most half of it.
+ALONG_LENGTH_SLACK_M = 2.0
 
 
 def _state(s: Subarea, awaits: bool = False) -> SubareaState:
@@ -40,6 +43,24 @@ def _along(made: Subarea, was: SubareaState) -> Subarea:
     (p, q), = was.lines
     same = (b[0] - a[0]) * (q[0] - p[0]) + (b[1] - a[1]) * (q[1] - p[1]) >= 0
     return made if same else made.reversed()
+
+
+def _measured(target: DetectedTarget, found: Relocation,
+              predicted_m: tuple[float, float]) -> tuple[float, float]:
+    """The shift a sighting measured. Across the target's long axis it is the box's; along it
+    only when the box seen is as long as the one the survey found: one line beside a long
+    object whose top fills whole cells may see a shorter box, whose centre then says nothing
+    of where the object is along its axis (there the drift estimate stands)."""
+    assert found.center_m is not None
+    u = (math.cos(target.yaw_rad), math.sin(target.yaw_rad))
+    v = (-u[1], u[0])
+    dn, de = found.center_m[0] - target.center_m[0], found.center_m[1] - target.center_m[1]
+    across = dn * v[0] + de * v[1]
+    along = dn * u[0] + de * u[1]
+    if found.size_m is not None and abs(found.size_m[0] - target.size_m[0]) \
+            > ALONG_LENGTH_SLACK_M:
+        along = predicted_m[0] * u[0] + predicted_m[1] * u[1]
+    return (along * u[0] + across * v[0], along * u[1] + across * v[1])
 
 
 def _as_subarea(s: SubareaState) -> Subarea:
@@ -184,10 +205,10 @@ class Relocations:
             self.out.save()
             return
         if found is not None and found.center_m is not None:
-            measured = (found.center_m[0] - target.center_m[0],
-                        found.center_m[1] - target.center_m[1])
+            measured = _measured(target, found, d.shift_m)
             innovation = drift.update(d, measured)
-            seen = target.model_copy(update={"center_m": found.center_m})
+            seen = target.model_copy(update={"center_m": (target.center_m[0] + measured[0],
+                                                          target.center_m[1] + measured[1])})
             self.log.info("target_relocated", id=target_id,
                           shift_m=round(math.hypot(*measured), 2),
                           shift_ne_m=[round(v, 2) for v in measured],

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given
+from hypothesis import HealthCheck, example, given
 from hypothesis import strategies as st
 
 from services.detector.relocate import relocate
@@ -44,6 +44,7 @@ def _sighting(seed: int, shift: tuple[float, float], offset_m: float):
 
 
 @examples(12, suppress=(HealthCheck.too_slow,))
+@example(seed=490, dn=0.0, de=0.0, offset=5.3)  # a 17 m box seen 11 m long from one line
 @given(seed=st.integers(0, 10_000), dn=st.floats(-6, 6), de=st.floats(-6, 6),
        offset=st.floats(-16, 16))
 def test_a_target_seen_from_a_line_beside_it_is_found_where_the_shifted_frame_has_it(
@@ -55,9 +56,17 @@ def test_a_target_seen_from_a_line_beside_it_is_found_where_the_shifted_frame_ha
                     cell_m=ins.gap_cell, min_target_height_m=ins.min_target_height,
                     ping_spacing_m=0.75)
     assert seen.seen, seen.reason
-    want = (target.center[0] + dn, target.center[1] + de)
-    # The box of a side view: centred within a metre of the object.
-    assert math.dist(seen.center_ne_m, want) < 1.0
+    want = np.array([target.center[0] + dn, target.center[1] + de])
+    yaw = math.radians(getattr(target, "yaw", 0.0))
+    u, v = np.array([math.cos(yaw), math.sin(yaw)]), np.array([-math.sin(yaw), math.cos(yaw)])
+    off = np.asarray(seen.center_ne_m) - want
+    # The box of a side view: across the object's axis, within a metre of it...
+    assert abs(off @ v) < 1.0
+    # ...and along it off by no more than half of what the box seen lacks of the object's
+    # length (a long object whose top fills whole cells may be seen shorter from one line: the
+    # handler then trusts only the across part).
+    missing = max(max(size[0], size[1]) - seen.size_m[0], 0.0)
+    assert abs(off @ u) < missing / 2 + 0.75
 
 
 def test_a_target_not_there_is_not_seen_and_the_reason_says_what_was_looked_at():

@@ -159,3 +159,24 @@ def test_fill_lanes_are_moved_by_the_drift_and_widened_by_what_it_may_still_be_o
     assert max(east) + half >= hi + 6.0 + widen - 1e-6
     assert fill.shift_m == (0.0, 6.0)
     assert any(not np.allclose(b, np.array(a)) for a, b in zip(fill.lines, before, strict=True))
+
+
+def test_a_box_seen_shorter_than_the_survey_found_moves_the_pass_only_across_its_axis():
+    """One line beside a long object may see less of its length; its centre then says nothing
+    of the object's place along its axis, and only the part across it is taken."""
+    r, state, _ = made()
+    sight, passing = state.subareas[0], state.subareas[1]
+    sight.status = "done"
+    r.waiting(passing, now())
+    target = state.detection.targets[0]
+    u = np.array([math.cos(target.yaw_rad), math.sin(target.yaw_rad)])
+    v = np.array([-u[1], u[0]])
+    seen = np.array(target.center_m) + 4.0 * u + 1.5 * v  # 4 m along, 1.5 m across
+    short = (target.size_m[0] - 6.0, target.size_m[1], target.size_m[2])
+    r.answered(0, Relocation(t_s=1000.0, target_id=0, seen=True, center_m=tuple(seen),
+                             size_m=short, points=300), "", now())
+    shift = np.array(state.drift.relocations[-1].shift_m)
+    assert abs(shift @ v - 1.5) < 1e-9 and abs(shift @ u) < 1e-9
+    (a, b), = passing.lines
+    mid = (np.array(a[:2]) + np.array(b[:2])) / 2
+    np.testing.assert_allclose(mid, np.array(target.center_m) + 1.5 * v, atol=1e-9)

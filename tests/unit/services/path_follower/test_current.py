@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from schemas.nav import NavState, Setpoint
@@ -179,6 +179,9 @@ def test_a_crab_below_the_threshold_teaches_no_current(heading, crab, speed):
        heading=st.floats(0, 2 * math.pi))
 def test_the_estimate_learns_the_current_across_each_heading_and_crabs_to_cancel_it(
         cn, ce, surge, heading):
+    # A current the vehicle can steer across: below 80 % of its speed, as a scenario's must be
+    # (beyond it the crab is capped, and the course cannot be made good).
+    assume(math.hypot(cn, ce) < 0.8 * surge)
     water = CurrentEstimate()
     # circling at a turn's rate: a heading teaches the current's part across it only, every
     # heading in turn teaches it all
