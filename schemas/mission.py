@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from schemas.base import Message, Model
-from schemas.detection import DetectionReport
+from schemas.detection import DetectedTarget, DetectionReport
 from schemas.nav import RelocationOutcome
 from schemas.scenario import FrontseatSpec, Inspection, MultibeamSpec, Scenario, Survey, VehicleSpec
 
@@ -90,6 +90,9 @@ class DriftState(Model):
                                    "when last predicted, m^2")
     updates: int = Field(0, ge=0)
     relocations: list[RelocationOutcome] = Field(default_factory=list)
+    survey_targets: list[DetectedTarget] = Field(
+        default_factory=list, description="the targets as the survey's report saw them: what a "
+        "sighting looks for, and what its shift is measured from")
 
 
 class MissionCheckpoint(Model):

@@ -137,6 +137,7 @@ class Detector(Service):
         self.surveyed = asyncio.Event()
         self.arrived = asyncio.Event()  # set on every ping, for the survey's last ones
         self.recent: deque[tuple[float, np.ndarray]] = deque()  # (t_s, soundings) as placed
+        self.ping_seqs: deque[tuple[float, int]] = deque()  # (t_s, seq) of the recent pings
         self.drifting = False  # the newest ping's navigation drifts (DRIFTING_SIGMA_M)
         self.lock = asyncio.Lock()  # one feed at a time, in order
         pings = self.ctx.subscribe(MULTIBEAM)
@@ -251,8 +252,10 @@ class Detector(Service):
         if not self.drifting:
             return  # no target needs finding again
         self.recent.append((ping.t_s, ping.soundings))
+        self.ping_seqs.append((ping.t_s, ping.seq))
         while self.recent and self.recent[0][0] < ping.t_s - RECENT_MISSION_S:
             self.recent.popleft()
+            self.ping_seqs.popleft()
 
     async def _on_relocate(self, request: RelocateRequest) -> Relocation:
         await self.surveyed.wait()
@@ -314,8 +317,16 @@ class Detector(Service):
 
     async def _on_query(self, request: DetectRequest) -> DetectionReport:
         await self.surveyed.wait()
-        return await self._report(request.during, None, time.perf_counter(), request.label,
+        # A drifting vehicle's pings after the pass asked about (the next sighting, begun)
+        # wait for the next report: by then the drift where they were placed is measured.
+        up_to = self._seq_at(request.t_s) if request.drift_shift_m is not None else None
+        return await self._report(request.during, up_to, time.perf_counter(), request.label,
                                   request.drift_shift_m)
+
+    def _seq_at(self, t_s: float) -> int | None:
+        """The last ping at or before mission time t_s (None: every ping kept)."""
+        later = [seq for t, seq in self.ping_seqs if t > t_s]
+        return min(later) - 1 if later else None
 
     async def _report(self, during: str, up_to_seq: int | None, since: float,
                       label: str = "",

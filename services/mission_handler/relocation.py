@@ -89,6 +89,8 @@ class Relocations:
         if not self.params.relocate or sigma is None or sigma <= SIGHT_ABOVE_SIGMA_M:
             return
         self.state.drift = drift.start(sigma)
+        report = self.state.detection
+        self.state.drift.survey_targets = list(report.targets) if report is not None else []
         self.log.info("drift_estimate_on", nav_sigma_m=round(sigma, 2))
 
     def add_sightings(self, here: tuple[float, float]) -> None:
@@ -236,8 +238,13 @@ class Relocations:
     # -- what it knows --------------------------------------------------------------------
 
     def _targets(self) -> dict[int, DetectedTarget]:
-        report = self.state.detection
-        return {t.id: t for t in report.targets} if report is not None else {}
+        """The targets reported, each the survey saw as the survey saw it: later reports mix
+        in soundings of other moments (a sighting begun, say), which may move or split a box;
+        the survey's is what a shift is measured from."""
+        report, d = self.state.detection, self.state.drift
+        latest = {t.id: t for t in report.targets} if report is not None else {}
+        surveyed = {t.id: t for t in d.survey_targets} if d is not None else {}
+        return {**latest, **{k: t for k, t in surveyed.items() if k in latest}}
 
     def _sighted(self, target_id: int) -> bool:
         d = self.state.drift
