@@ -10,12 +10,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import shapely
 
 from services.detector.detection import Detection
+from services.detector.identity import target_footprint
 
 # A box seen again is the same object when its footprint is within this factor of the one
 # found first (a side view from one line sees a little less, or a little more of its walls).
 AREA_FACTOR = 3.0
+WHOLE_MARGIN_M = 2.0  # a larger box takes in where a part of it was seen, within this
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,11 @@ def relocate(soundings: np.ndarray, expected_ne_m: tuple[float, float], radius_m
     for k, t in enumerate(found.targets):
         off = math.dist(t.center_m, expected_ne_m)
         ratio = max(t.size_m[0] * t.size_m[1], 1e-6) / area
-        if off <= radius_m and 1 / AREA_FACTOR <= ratio <= AREA_FACTOR \
+        # Of its size, or larger and over where it should be: the survey saw part of it (at
+        # the area's edge, say), the line beside it sees it whole.
+        whole = ratio > AREA_FACTOR and target_footprint(t).buffer(WHOLE_MARGIN_M).contains(
+            shapely.Point(expected_ne_m))
+        if off <= radius_m and (1 / AREA_FACTOR <= ratio <= AREA_FACTOR or whole) \
                 and (best is None or off < best[0]):
             best = (off, k)
     if best is None:

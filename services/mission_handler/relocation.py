@@ -30,6 +30,7 @@ SOUNDINGS_BEFORE_MISSION_S = 60.0  # a sighting uses the pings of its line and o
 # A box seen again says where the object is along its axis only when it is as long as the
 # survey's within this much: its centre is then off by at most half of it.
 ALONG_LENGTH_SLACK_M = 2.0
+WHOLE_RATIO = 3.0  # a box seen this many times the survey's footprint is a whole of a part
 
 
 def _state(s: Subarea, awaits: bool = False) -> SubareaState:
@@ -43,6 +44,21 @@ def _along(made: Subarea, was: SubareaState) -> Subarea:
     (p, q), = was.lines
     same = (b[0] - a[0]) * (q[0] - p[0]) + (b[1] - a[1]) * (q[1] - p[1]) >= 0
     return made if same else made.reversed()
+
+
+def _top(target: DetectedTarget, found: Relocation) -> float:
+    """The shallowest top either view saw: a part seen by the survey may lack the top, and a
+    pass set from too deep a top would come closer than the clearance."""
+    return min(target.top_depth_m, found.top_depth_m if found.top_depth_m is not None
+               else target.top_depth_m)
+
+
+def _as_found(target: DetectedTarget, found: Relocation) -> bool:
+    """Whether the box seen is the one the survey found, not a larger whole of a part."""
+    if found.size_m is None:
+        return True
+    ratio = (found.size_m[0] * found.size_m[1]) / max(target.size_m[0] * target.size_m[1], 1e-6)
+    return ratio <= WHOLE_RATIO
 
 
 def _measured(target: DetectedTarget, found: Relocation,
@@ -206,11 +222,23 @@ class Relocations:
         if target is None or d is None:
             self.out.save()
             return
-        if found is not None and found.center_m is not None:
+        if found is not None and found.center_m is not None and not _as_found(target, found):
+            # Seen whole where the survey saw a part: the pass goes over what is seen, but the
+            # two centres are of different things and measure no drift.
+            measured = None
+            why = why or "seen whole where the survey saw a part of it: no measure of the drift"
+            seen = target.model_copy(update={"center_m": found.center_m,
+                                             "size_m": found.size_m or target.size_m,
+                                             "top_depth_m": _top(target, found)})
+            self.log.info("target_relocated", id=target_id, whole=True,
+                          pass_center_m=[round(v, 2) for v in found.center_m],
+                          points=found.points)
+        elif found is not None and found.center_m is not None:
             measured = _measured(target, found, d.shift_m)
             innovation = drift.update(d, measured)
             seen = target.model_copy(update={"center_m": (target.center_m[0] + measured[0],
-                                                          target.center_m[1] + measured[1])})
+                                                          target.center_m[1] + measured[1]),
+                                             "top_depth_m": _top(target, found)})
             self.log.info("target_relocated", id=target_id,
                           shift_m=round(math.hypot(*measured), 2),
                           shift_ne_m=[round(v, 2) for v in measured],
@@ -224,7 +252,8 @@ class Relocations:
                              pass_center_m=[round(v, 1) for v in seen.center_m])
         sub.lines = [tuple(line) for line in _along(inspection(seen, self.spec), sub).lines]
         d.relocations.append(RelocationOutcome(
-            target_id=target_id, t_s=now.t_s, seen=measured is not None, shift_m=measured,
+            target_id=target_id, t_s=now.t_s, seen=found is not None and found.seen,
+            shift_m=measured,
             pass_center_m=seen.center_m, reason=why[:300]))
         self.out.put(PublishDrift(self.estimate(now.t_s)))
         self.out.save()

@@ -228,7 +228,8 @@ def test_in_the_real_ocean_every_target_is_found_again_and_inspected_in_truth(
     log = next(tmp_path.glob("runs/*/*.log")).read_text()
     seen = [t for t in report.targets if t.relocation.seen]
     assert log.count('"target_relocated"') == len(seen) >= 1
-    assert report.drift is not None and report.drift.updates == len(seen)
+    assert report.drift is not None
+    assert report.drift.updates == len([t for t in seen if t.relocation.shift is not None])
     assert_surfaced_near(report, scenario)
 
 
