@@ -17,7 +17,6 @@ together) and its first steps beyond (1 % spikes, 10 m/s).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -29,44 +28,19 @@ from scipy import ndimage
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from schemas.geometry import contains  # noqa: E402
-from schemas.scenario import BoxTarget, Scenario  # noqa: E402
-from services.detector.detection import Detection, Findings  # noqa: E402
+from schemas.scenario import BoxTarget  # noqa: E402
 from sim_frontseat.payload.world import World  # noqa: E402
 from sim_frontseat.random_worlds import random_world  # noqa: E402
-from tests.helpers.artefacts import Artefacts, cropped, lane_survey  # noqa: E402
+from tests.helpers.artefacts import (  # noqa: E402
+    Artefacts,
+    cropped,
+    detected,
+    lane_survey,
+    matched,
+)
 
 OUTLIERS = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 SOUND_SPEED_ERRORS_MPS = (-40.0, -20.0, -10.0, -5.0, -2.0, 2.0, 5.0, 10.0, 20.0, 40.0)
-CENTRE_TOL_M = 2.0
-
-
-def detected(w: Scenario, soundings: np.ndarray) -> tuple[Findings, np.ndarray, float]:
-    ins = w.inspection
-    d = Detection(w.survey.area, ins.gap_cell, ins.min_target_height, ins.min_soundings,
-                  ping_spacing=w.vehicle.speed / w.multibeam.rate, seed=w.seed)
-    d.add(soundings)
-    t0 = time.perf_counter()
-    found = d.update()
-    took = time.perf_counter() - t0
-    cn, ce = d.grid.centres()
-    gap = np.zeros(cn.shape, dtype=bool)
-    for g in found.gaps:
-        gap |= contains(np.asarray(g.polygon_m), cn, ce)
-    return found, gap, took
-
-
-def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
-    used, hit = set(), []
-    for t in w.targets:
-        reach = (0.5 * math.hypot(t.size[0], t.size[1]) if isinstance(t, BoxTarget)
-                 else t.radius)
-        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(found.targets)]
-        ok = bool(near) and min(near)[0] <= CENTRE_TOL_M + reach
-        if ok:
-            used.add(min(near)[1])
-        hit.append(ok)
-    return hit, len(found.targets) - len(used)
 
 
 ALL = ([(x, 0.0) for x in OUTLIERS] + [(0.0, e) for e in SOUND_SPEED_ERRORS_MPS]

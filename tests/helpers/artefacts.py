@@ -10,11 +10,14 @@ detector to. With no artefacts it gives exactly the simulator's clean ping.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from schemas.scenario import Scenario
+from schemas.geometry import contains
+from schemas.scenario import BoxTarget, Scenario
+from services.detector.detection import Detection, Findings
 from sim_frontseat.payload.multibeam import MultibeamSonar
 from sim_frontseat.payload.world import World
 from sim_frontseat.protocol.survey import lane_pieces
@@ -25,6 +28,7 @@ from sim_frontseat.random_worlds import EDGE_M
 TARGET_SPACING_M = 25.0
 
 NOMINAL_SOUND_SPEED_MPS = 1500.0
+CENTRE_TOL_M = 2.0  # a found target sits on a true one this far beyond its half-size
 
 
 @dataclass(frozen=True)
@@ -142,3 +146,34 @@ def cropped(scenario: Scenario, north_m: float = 90.0, east_m: float = 110.0) ->
         if all(math.dist(centre, k.center) >= TARGET_SPACING_M for k in targets):
             targets.append(t.model_copy(update={"center": centre}))
     return scenario.model_copy(update={"survey": survey, "targets": targets})
+
+
+def detected(w: Scenario, soundings: np.ndarray) -> tuple[Findings, np.ndarray, float]:
+    """What the detector finds, as the service runs it; its gap cells (rows, cols); and the
+    wall seconds of the update (the keeping of the soundings left out)."""
+    ins = w.inspection
+    d = Detection(w.survey.area, ins.gap_cell, ins.min_target_height, ins.min_soundings,
+                  ping_spacing=w.vehicle.speed / w.multibeam.rate, seed=w.seed)
+    d.add(soundings)
+    t0 = time.perf_counter()
+    found = d.update()
+    took = time.perf_counter() - t0
+    cn, ce = d.grid.centres()
+    gap = np.zeros(cn.shape, dtype=bool)
+    for g in found.gaps:
+        gap |= contains(np.asarray(g.polygon_m), cn, ce)
+    return found, gap, took
+
+
+def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
+    """Which of the world's targets a found one sits on, and how many found ones sit on none."""
+    used, hit = set(), []
+    for t in w.targets:
+        reach = (0.5 * math.hypot(t.size[0], t.size[1]) if isinstance(t, BoxTarget)
+                 else t.radius)
+        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(found.targets)]
+        ok = bool(near) and min(near)[0] <= CENTRE_TOL_M + reach
+        if ok:
+            used.add(min(near)[1])
+        hit.append(ok)
+    return hit, len(found.targets) - len(used)

@@ -6,8 +6,6 @@ generator's truth (which soundings are spikes) are what the artefacted one is he
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given
@@ -15,45 +13,21 @@ from hypothesis import seed as hyp_seed
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from schemas.geometry import contains
 from schemas.scenario import BoxTarget, Scenario
-from services.detector.detection import Detection, Findings
 from sim_frontseat.payload.multibeam import MultibeamSonar
 from sim_frontseat.payload.world import World
 from sim_frontseat.random_worlds import random_world
-from tests.helpers.artefacts import Artefacts, ArtefactSonar, cropped, lane_survey
+from tests.helpers.artefacts import (
+    Artefacts,
+    ArtefactSonar,
+    cropped,
+    detected,
+    lane_survey,
+    matched,
+)
 from tests.helpers.budget import examples
 
-CENTRE_TOL_M = 2.0
 SLOW = (HealthCheck.too_slow,)
-
-
-def detected(w: Scenario, soundings: np.ndarray) -> tuple[Findings, np.ndarray]:
-    """What the detector finds, as the service runs it, and its gap cells (rows, cols)."""
-    ins = w.inspection
-    d = Detection(w.survey.area, ins.gap_cell, ins.min_target_height, ins.min_soundings,
-                  ping_spacing=w.vehicle.speed / w.multibeam.rate, seed=w.seed)
-    d.add(soundings)
-    found = d.update()
-    cn, ce = d.grid.centres()
-    gap = np.zeros(cn.shape, dtype=bool)
-    for g in found.gaps:
-        gap |= contains(np.asarray(g.polygon_m), cn, ce)
-    return found, gap
-
-
-def matched(w: Scenario, found: Findings) -> tuple[list[bool], int]:
-    """Which of the world's targets a found one sits on, and how many found ones sit on none."""
-    used, hit = set(), []
-    for t in w.targets:
-        reach = (0.5 * math.hypot(t.size[0], t.size[1]) if isinstance(t, BoxTarget)
-                 else t.radius)
-        near = [(math.dist(d.center_m, t.center), k) for k, d in enumerate(found.targets)]
-        ok = bool(near) and min(near)[0] <= CENTRE_TOL_M + reach
-        if ok:
-            used.add(min(near)[1])
-        hit.append(ok)
-    return hit, len(found.targets) - len(used)
 
 
 def height_m(t) -> float:
@@ -120,8 +94,8 @@ def world_of(seed: int) -> Scenario:
 def test_spikes_and_a_smile_make_no_target_and_lose_none(seed, outliers, sound_speed_error):
     w = world_of(seed)
     world = World(w)
-    clean, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
-    art, _ = detected(w, lane_survey(w, Artefacts(outliers, sound_speed_error), world).soundings)
+    clean, _, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    art, _, _ = detected(w, lane_survey(w, Artefacts(outliers, sound_speed_error), world).soundings)
     seen_clean, _ = matched(w, clean)
     seen, false = matched(w, art)
     assert false == 0, [t.center_m for t in art.targets]
@@ -138,8 +112,8 @@ def test_spikes_hide_no_gap(seed, outliers, sound_speed_error):
     beyond the swath, in the strip of a skipped lane) cover nothing."""
     w = world_of(seed)
     survey = lane_survey(w, Artefacts(outliers, sound_speed_error), World(w))
-    _, with_spikes = detected(w, survey.soundings)
-    _, real = detected(w, survey.seabed)
+    _, with_spikes, _ = detected(w, survey.soundings)
+    _, real, _ = detected(w, survey.seabed)
     assert np.array_equal(with_spikes, real)
 
 
@@ -152,8 +126,9 @@ def test_the_smile_moves_a_gaps_edge_at_most_and_makes_no_new_one(seed, sound_sp
     anywhere else, and the number of gaps stays."""
     w = world_of(seed)
     world = World(w)
-    clean, gap0 = detected(w, lane_survey(w, Artefacts(), world).soundings)
-    smiled, gap1 = detected(w, lane_survey(w, Artefacts(0.0, sound_speed_error), world).soundings)
+    clean, gap0, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    smile = lane_survey(w, Artefacts(0.0, sound_speed_error), world)
+    smiled, gap1, _ = detected(w, smile.soundings)
     four = ndimage.generate_binary_structure(2, 1)
     edge = ndimage.binary_dilation(gap0, four) & ndimage.binary_dilation(~gap0, four)
     assert not ((gap0 != gap1) & ~edge).any()
@@ -186,8 +161,8 @@ def test_a_cylinder_where_two_smiled_swaths_overlap_is_kept_and_their_sheets_are
     world = World(w)
     low = min(range(len(w.targets)), key=lambda k: height_m(w.targets[k]))
     assert height_m(w.targets[low]) >= 1.0
-    clean, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
-    smiled, _ = detected(w, lane_survey(w, Artefacts(0.0, 5.0), world).soundings)
+    clean, _, _ = detected(w, lane_survey(w, Artefacts(), world).soundings)
+    smiled, _, _ = detected(w, lane_survey(w, Artefacts(0.0, 5.0), world).soundings)
     assert matched(w, clean)[0][low]
     seen, false = matched(w, smiled)
     assert seen[low], [e.why_not() for e in smiled.rejected]
