@@ -172,16 +172,7 @@ def _beams(angles_rad: np.ndarray, altitude_m: float,
            spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the beams to cast, neighbours at most spacing_m apart on a flat seabed
     altitude_m below, and how many of the sonar's beams each stands for."""
-    x = max(altitude_m, 1e-3) * np.tan(angles_rad)
-    picked = [0]
-    while picked[-1] < len(x) - 1:
-        cur = picked[-1]
-        nxt = int(np.searchsorted(x, x[cur] + spacing_m, side="right")) - 1
-        picked.append(min(max(nxt, cur + 1), len(x) - 1))
-    idx = np.asarray(picked)
-    # Each real beam goes to the picked one nearest in index.
-    mid = np.concatenate([[0.0], (idx[:-1] + idx[1:]) / 2.0, [len(x)]])
-    return idx, np.diff(np.ceil(mid - 1e-9))
+    return _thinned(max(altitude_m, 1e-3) * np.tan(angles_rad), spacing_m)
 
 
 def _pings(n: np.ndarray, e: np.ndarray, h: np.ndarray, edge_m: float,
@@ -189,7 +180,13 @@ def _pings(n: np.ndarray, e: np.ndarray, h: np.ndarray, edge_m: float,
     """Indices of the pings to cast, the fan's outer edge moving at most spacing_m between
     two (along track, plus the turn's sweep there), and how many pings each stands for."""
     step = np.hypot(np.diff(n), np.diff(e)) + np.abs(np.diff(h)) * edge_m
-    run = np.concatenate([[0.0], np.cumsum(step)])
+    return _thinned(np.concatenate([[0.0], np.cumsum(step)]), spacing_m)
+
+
+def _thinned(run: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into a rising coordinate `run`, neighbours at most spacing_m apart along it
+    (and never the same), first and last kept; and how many of all each stands for: each
+    goes to the kept one nearest in index."""
     picked = [0]
     while picked[-1] < len(run) - 1:
         cur = picked[-1]
