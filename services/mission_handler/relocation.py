@@ -33,11 +33,6 @@ ALONG_LENGTH_SLACK_M = 2.0
 WHOLE_RATIO = 3.0  # a box seen this many times the survey's footprint is a whole of a part
 
 
-def _state(s: Subarea, awaits: bool = False) -> SubareaState:
-    return SubareaState(label=s.label, kind=s.kind, ref_id=s.ref_id, lines=list(s.lines),
-                        awaits_sighting=awaits)
-
-
 def _along(made: Subarea, was: SubareaState) -> Subarea:
     """A pass made again, flown the way the tour had it."""
     (a, b), = made.lines
@@ -79,10 +74,6 @@ def _measured(target: DetectedTarget, found: Relocation,
     return (along * u[0] + across * v[0], along * u[1] + across * v[1])
 
 
-def _as_subarea(s: SubareaState) -> Subarea:
-    return Subarea(s.label, s.kind, s.ref_id, tuple(s.lines))
-
-
 class Relocations:
     def __init__(self, params: HandlerParams, state: MissionCheckpoint, out: Outbox,
                  log: Any) -> None:
@@ -119,8 +110,8 @@ class Relocations:
         for s in self.state.subareas:
             target = targets.get(s.ref_id)
             if s.kind == "inspect" and s.status == "pending" and target is not None:
-                sight = sighting(_as_subarea(s), self._moved(target), self.spec, toward=here)
-                out.append(_state(sight))
+                sight = sighting(Subarea.of(s), self._moved(target), self.spec, toward=here)
+                out.append(sight.as_state())
                 s.awaits_sighting = True
             out.append(s)
             here = s.lines[-1][1][:2]

@@ -19,7 +19,7 @@ import shapely.affinity
 from schemas.bathymetry import BathymetryModel
 from schemas.detection import CoverageGap, DetectedTarget
 from schemas.geometry import as_polygon, narrowest_direction, sample_inside
-from schemas.mission import MissionSpec
+from schemas.mission import MissionSpec, SubareaState
 
 Point3 = tuple[float, float, float]
 
@@ -42,6 +42,15 @@ class Subarea:
     kind: str  # "inspect" or "fill"
     ref_id: int
     lines: tuple[tuple[Point3, Point3], ...]
+
+    @classmethod
+    def of(cls, state: SubareaState) -> Subarea:
+        return cls(state.label, state.kind, state.ref_id, tuple(state.lines))
+
+    def as_state(self) -> SubareaState:
+        """A pending subarea of the mission's checkpoint."""
+        return SubareaState(label=self.label, kind=self.kind, ref_id=self.ref_id,
+                            lines=list(self.lines))
 
     def reversed(self) -> Subarea:
         """The same lines flown from the other end: last first, each backwards."""

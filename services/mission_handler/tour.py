@@ -11,11 +11,7 @@ from schemas.bathymetry import BathymetryModel
 from schemas.detection import DetectionReport
 from schemas.mission import MissionCheckpoint, MissionSpec, MissionStatus, Phase, SubareaState
 from services.mission_handler.ordering import order
-from services.mission_handler.subareas import Point3, Subarea, inspection, subareas
-
-
-def _state(s: Subarea) -> SubareaState:
-    return SubareaState(label=s.label, kind=s.kind, ref_id=s.ref_id, lines=list(s.lines))
+from services.mission_handler.subareas import Point3, inspection, subareas
 
 
 class Tour:
@@ -36,7 +32,7 @@ class Tour:
         found = subareas(report.targets, report.gaps, self.spec, bathymetry)
         start = here if here else found[0].entry if found else (0.0, 0.0, 0.0)
         tour = order(start, found, climb_slope=climb_slope)
-        self.state.subareas = [_state(s) for s in tour]
+        self.state.subareas = [s.as_state() for s in tour]
         self.log.info("subareas", order=[s.label for s in tour])
 
     def pending(self) -> SubareaState | None:
@@ -106,7 +102,7 @@ class Tour:
         fresh = [t for t in report.targets if t.id not in known]
         at = next((k for k, s in enumerate(subs) if s.status == "pending"), len(subs))
         for t in fresh:
-            subs.insert(at, _state(inspection(t, self.spec)))
+            subs.insert(at, inspection(t, self.spec).as_state())
             at += 1
             self.log.info("target_new", id=t.id, found_in=t.found_in, t_s=t.found_t_s,
                           center_m=[round(c, 1) for c in t.center_m])

@@ -18,7 +18,6 @@ from services.mission_handler.actions import AskRelocate, Now, Outbox, PublishDr
 from services.mission_handler.params import HandlerParams
 from services.mission_handler.relocation import Relocations
 from services.mission_handler.subareas import subareas, swath_width_m
-from services.mission_handler.tour import _state
 from tests.unit.services.mission_handler.test_mission_core import SPEC, Quiet, nav, report
 
 pytestmark = pytest.mark.unit
@@ -27,7 +26,7 @@ pytestmark = pytest.mark.unit
 def made(sigma: float | None = 4.0, relocate: bool = True, targets: int = 1, gaps: int = 1):
     state = MissionCheckpoint()
     state.detection = report(targets=targets, gaps=gaps)
-    state.subareas = [_state(s) for s in subareas(state.detection.targets,
+    state.subareas = [s.as_state() for s in subareas(state.detection.targets,
                                                   state.detection.gaps, SPEC, None)]
     out = Outbox(state)
     r = Relocations(HandlerParams(mission=SPEC, relocate=relocate), state, out, Quiet())
