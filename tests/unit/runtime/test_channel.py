@@ -81,6 +81,14 @@ async def test_lossless_delivers_everything_in_order_with_back_pressure(capacity
 
     producer = threading.Thread(target=produce)
     producer.start()
+    # Nobody consumes until the producer has either finished or run out of room, so
+    # whether it had to wait depends on the counts alone, never on how threads are
+    # scheduled. The loop's turns meanwhile drain rejects, which frees room for them.
+    for _ in range(1000):
+        if ch.waits or not producer.is_alive():
+            break
+        await asyncio.sleep(0.01)
+        assert ch.held <= capacity
     want = [v for _, v in sent if v is not None]
     got = []
     while len(got) < len(want):
