@@ -88,13 +88,18 @@ class MissionCore:
 
     def on_detection(self, report: DetectionReport, now: Now) -> list[Action]:
         """A report, from the bus or as the answer to a DETECT query: the first makes the
-        subareas; a later one adds an inspection for each target not seen before."""
+        subareas; a later one adds an inspection for each target not seen before, and for
+        each whose pass did not run over it as now seen."""
         if self.survey.heard(report, now.wall_s):
             self.log.info("detection_received", seq=report.seq, during=report.during,
                           targets=len(report.targets), new=report.new_ids,
                           gaps=len(report.gaps), detect_s=report.detect_s)
             if self.state.detection is not None:  # the subareas are made: this is an update
-                self.tour.update(report, begun=self.plans.job.sub if self.plans.job else None)
+                wholes = self.tour.update(report,
+                                          begun=self.plans.job.sub if self.plans.job else None)
+                t = self.ahead.tail
+                if wholes and t is not None:
+                    self.sightings.again(wholes, (t.north_m, t.east_m))
                 self.out.save()
         return self._advance(now)
 

@@ -18,7 +18,8 @@ from schemas.nav import DriftEstimate, NavState, RelocationOutcome
 from services.mission_handler import drift
 from services.mission_handler.actions import AskRelocate, Now, Outbox, PublishDrift
 from services.mission_handler.params import HandlerParams
-from services.mission_handler.subareas import Subarea, aimed_gap, fill_lanes, inspection, sighting
+from services.mission_handler.subareas import (Subarea, aimed_gap, fill_lanes, inspection,
+                                               sight_label, sighting)
 
 # Below this stated uncertainty (1-sigma, m) at the survey's end, a target is where the survey
 # saw it, to well within the 2 m a pass must land: no sighting is worth its detour.
@@ -100,22 +101,37 @@ class Relocations:
         self.state.drift.survey_targets = list(report.targets) if report is not None else []
         self.log.info("drift_estimate_on", nav_sigma_m=round(sigma, 2))
 
-    def add_sightings(self, here: tuple[float, float]) -> None:
-        """A sighting line before each inspection pass of the tour, on the side the vehicle
-        comes from; the pass waits for its answer."""
+    def add_sightings(self, here: tuple[float, float], labels: set[str] | None = None) -> None:
+        """A sighting line before each inspection pass of the tour still to fly (or only those
+        `labels`), on the side the vehicle comes from; the pass waits for its answer. The
+        lines are in the survey's frame, aimed with the drift when they are planned."""
         if not self.on:
             return
         targets = self._targets()
         out: list[SubareaState] = []
         for s in self.state.subareas:
             target = targets.get(s.ref_id)
-            if s.kind == "inspect" and s.status == "pending" and target is not None:
-                sight = sighting(Subarea.of(s), self._moved(target), self.spec, toward=here)
+            if s.kind == "inspect" and s.status == "pending" and target is not None \
+                    and (labels is None or s.label in labels):
+                sight = sighting(Subarea.of(s), target, self.spec, toward=here)
                 out.append(sight.as_state())
                 s.awaits_sighting = True
             out.append(s)
             here = s.lines[-1][1][:2]
         self.state.subareas = out
+
+    def again(self, passes: list[SubareaState], here: tuple[float, float]) -> None:
+        """Passes made over a whole target (its pieces merged, or after a pass that ran off
+        it), each sighted first. The target is looked for as now reported, a box that mixes
+        in soundings the drift estimate filed: what the sighting sees of it moves the pass
+        but measures no drift."""
+        if not self.on or not passes:
+            return
+        assert self.state.drift is not None
+        ids = {s.ref_id for s in passes}
+        d = self.state.drift
+        d.survey_targets = [t for t in d.survey_targets if t.id not in ids]
+        self.add_sightings(here, {s.label for s in passes})
 
     def predict(self, nav: NavState | None) -> None:
         if self.on and nav is not None and nav.position_sigma_m is not None:
@@ -162,8 +178,8 @@ class Relocations:
         sighting was skipped."""
         if not sub.awaits_sighting:
             return False
-        sight = next((s for s in self.state.subareas if s.kind == "sight"
-                      and s.ref_id == sub.ref_id), None)
+        sight = next((s for s in self.state.subareas if s.label == sight_label(sub.label)),
+                     None)
         if sight is None or sight.status == "skipped":
             self._release(sub.ref_id, None, now, "its sighting was not flown"
                           + (f" ({sight.reason})" if sight is not None else ""))
@@ -213,11 +229,15 @@ class Relocations:
         if target is None or d is None:
             self.out.save()
             return
-        if found is not None and found.center_m is not None and not _as_found(target, found):
-            # Seen whole where the survey saw a part: the pass goes over what is seen, but the
-            # two centres are of different things and measure no drift.
+        surveyed = any(t.id == target_id for t in d.survey_targets)
+        if found is not None and found.center_m is not None \
+                and not (surveyed and _as_found(target, found)):
+            # Seen whole where the survey saw a part, or a box not the survey's own: the pass
+            # goes over what is seen, but the two centres measure no drift.
             measured = None
-            why = why or "seen whole where the survey saw a part of it: no measure of the drift"
+            why = why or ("seen whole where the survey saw a part of it" if surveyed else
+                          "looked for as a whole, after its pieces' passes") \
+                + ": no measure of the drift"
             seen = target.model_copy(update={"center_m": found.center_m,
                                              "size_m": found.size_m or target.size_m,
                                              "top_depth_m": _top(target, found)})
@@ -241,7 +261,10 @@ class Relocations:
             seen = self._moved(target)
             self.log.warning("target_not_seen", id=target_id, reason=why[:200],
                              pass_center_m=[round(v, 1) for v in seen.center_m])
-        sub.lines = [tuple(line) for line in _along(inspection(seen, self.spec), sub).lines]
+        made = inspection(seen, self.spec)
+        sub.lines = [tuple(line) for line in _along(made, sub).lines]
+        # The frame the pass is in, from the survey's: what a later report is measured from.
+        sub.shift_m = measured if measured is not None else d.shift_m
         d.relocations.append(RelocationOutcome(
             target_id=target_id, t_s=now.t_s, seen=found is not None and found.seen,
             shift_m=measured,

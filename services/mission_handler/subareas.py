@@ -38,8 +38,8 @@ SIGHT_PAST_M = 20.0
 class Subarea:
     """Something to fly: one or more straight lines, in order."""
 
-    label: str  # "inspect:<target id>" or "fill:<gap id>"
-    kind: str  # "inspect" or "fill"
+    label: str  # "inspect:<target id>", "sight:<target id>" or "fill:<gap id>"
+    kind: str  # "inspect", "sight" or "fill"
     ref_id: int
     lines: tuple[tuple[Point3, Point3], ...]
 
@@ -87,6 +87,28 @@ def inspection(target: DetectedTarget, spec: MissionSpec) -> Subarea:
     return Subarea(f"inspect:{target.id}", "inspect", target.id, ((a, b),))
 
 
+def pass_again(sub: Subarea, n: int) -> Subarea:
+    """The `n`th pass of a target (`inspect:<id>.<n>`): made anew when the first did not run
+    over it as it was later seen."""
+    return Subarea(f"{sub.label}.{n}", sub.kind, sub.ref_id, sub.lines)
+
+
+def sight_label(inspect_label: str) -> str:
+    """The sighting that goes before an inspection pass."""
+    return "sight:" + inspect_label.removeprefix("inspect:")
+
+
+def pass_offset_m(sub: SubareaState, target: DetectedTarget) -> float:
+    """How far a pass runs from a target's centre, horizontally: the centre as reported (in the
+    survey's frame) moved into the frame the pass was made in (`shift_m`)."""
+    (a, b), = sub.lines
+    p = np.array(target.center_m) + np.array(sub.shift_m)
+    a2, b2 = np.array(a[:2]), np.array(b[:2])
+    ab = b2 - a2
+    s = float(np.clip((p - a2) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a2 + s * ab)))
+
+
 def sighting(sub: Subarea, target: DetectedTarget, spec: MissionSpec,
              toward: tuple[float, float]) -> Subarea:
     """A line beside an inspection pass, flown the other way before it, so that the swath sees
@@ -108,7 +130,7 @@ def sighting(sub: Subarea, target: DetectedTarget, spec: MissionSpec,
     start = centre + (half + lead_m(spec)) * u + offset * v
     end = centre - (half + SIGHT_PAST_M) * u + offset * v
     line = ((float(start[0]), float(start[1]), depth), (float(end[0]), float(end[1]), depth))
-    return Subarea(f"sight:{target.id}", "sight", target.id, (line,))
+    return Subarea(sight_label(sub.label), "sight", target.id, (line,))
 
 
 def aimed_gap(gap: CoverageGap, shift_m: tuple[float, float], widen_m: float) -> CoverageGap:

@@ -11,7 +11,14 @@ from schemas.bathymetry import BathymetryModel
 from schemas.detection import DetectionReport
 from schemas.mission import MissionCheckpoint, MissionSpec, MissionStatus, Phase, SubareaState
 from services.mission_handler.ordering import order
-from services.mission_handler.subareas import Point3, inspection, subareas
+from services.mission_handler.subareas import (Point3, inspection, pass_again,
+                                               pass_offset_m, subareas)
+
+
+# A pass farther than this from its target's centre, as later reported, did not inspect it:
+# half the 2 m within which the pass must land in truth, the rest left to the navigation.
+PASS_OFF_M = 1.0
+PASSES_MAX = 2  # passes of one target at most: a second is made over what the first showed
 
 
 class Tour:
@@ -72,40 +79,74 @@ class Tour:
         self.log.warning("subarea_skipped", label=sub.label, reason=sub.reason,
                          lines_sent=lines_sent)
 
-    def update(self, report: DetectionReport, begun: SubareaState | None) -> None:
-        """A detection after the subareas were made."""
+    def update(self, report: DetectionReport,
+               begun: SubareaState | None) -> list[SubareaState]:
+        """A detection after the subareas were made; returns the passes it made over a whole
+        target in place of its pieces' (see add_inspections)."""
+        before = self.state.detection.merged if self.state.detection is not None else {}
         self.state.detection = report
-        self.add_inspections(report, begun)
+        return self.add_inspections(report, begun, before)
 
-    def add_inspections(self, report: DetectionReport, begun: SubareaState | None) -> None:
-        """An inspection pass for each target no subarea has inspected or will (never one
-        twice), flown next: the vehicle is near where it was found. `begun`: the subarea
-        being planned now."""
+    def add_inspections(self, report: DetectionReport, begun: SubareaState | None,
+                        before: dict[int, int] | None = None) -> list[SubareaState]:
+        """An inspection pass for each target no subarea has inspected or will, flown next:
+        the vehicle is near where it was found. `begun`: the subarea being planned now.
+
+        Pieces of one object, newly merged (not in `before`, the last report's merges): the
+        passes and sightings not begun, each made from a piece's box, give way to one made
+        from the whole target's. A pass begun (planned,
+        flown or done) inspects its target only if it runs over the target's centre as now
+        reported; if none did, the target gets another. Returns the passes made from a
+        merged whole or again, which a drifting navigation sights first."""
         subs = self.subareas
-        # Pieces of one object, merged: its target is inspected if a pass of any of them has
-        # begun (being planned, flown or done); else every pass not begun, each made from a
-        # piece's box, gives way to one made from the whole target's.
         joined = report.merged
 
         def group(ref_id: int) -> int:
             return joined.get(ref_id, ref_id)
 
-        merged = set(joined) | set(joined.values())
-        covered = {group(s.ref_id) for s in subs if s.kind == "inspect" and s.ref_id in merged
-                   and (s is begun or s.status != "pending")}
-        for k in [k for k, s in enumerate(subs) if s.kind == "inspect" and s is not begun
-                  and s.status == "pending" and s.ref_id in merged][::-1]:
-            self.log.info("target_merged", id=subs[k].ref_id, into=group(subs[k].ref_id),
-                          inspected=group(subs[k].ref_id) in covered)
+        new = {k: v for k, v in joined.items() if (before or {}).get(k) != v}
+        merged = set(new) | set(new.values())
+        begun_passes: dict[int, list[SubareaState]] = {}
+        for s in subs:
+            if s.kind == "inspect" and (s is begun or s.status != "pending"):
+                begun_passes.setdefault(group(s.ref_id), []).append(s)
+        for k in [k for k, s in enumerate(subs) if s.kind in ("inspect", "sight")
+                  and s is not begun and s.status == "pending" and s.ref_id in merged][::-1]:
+            if subs[k].kind == "inspect":
+                self.log.info("target_merged", id=subs[k].ref_id, into=group(subs[k].ref_id),
+                              pass_begun=group(subs[k].ref_id) in begun_passes)
             del subs[k]
         known = {group(s.ref_id) for s in subs if s.kind == "inspect"}
-        fresh = [t for t in report.targets if t.id not in known]
+        to_come = {group(s.ref_id) for s in subs if s.kind == "inspect"
+                   and s.status == "pending" and s is not begun}
+        made: list[tuple[SubareaState, bool]] = []  # each pass, and whether it is sighted
+        for t in report.targets:
+            if t.id not in known:
+                made.append((inspection(t, self.spec).as_state(), t.id in merged))
+                self.log.info("target_new", id=t.id, found_in=t.found_in, t_s=t.found_t_s,
+                              center_m=[round(c, 1) for c in t.center_m])
+            elif t.id in begun_passes and t.id not in to_come:
+                passes = begun_passes[t.id]
+                off_m = min(pass_offset_m(s, t) for s in passes)
+                if off_m <= PASS_OFF_M:
+                    continue
+                if len(passes) >= PASSES_MAX:
+                    self._unfinished(f"target {t.id}:", f"its last pass ran {off_m:.1f} m from "
+                                     "its centre as last seen")
+                    continue
+                again = pass_again(inspection(t, self.spec), len(passes) + 1)
+                made.append((again.as_state(), True))
+                self.log.warning("target_passed_off", id=t.id, off_m=round(off_m, 2),
+                                 passes=len(passes), again=again.label)
         at = next((k for k, s in enumerate(subs) if s.status == "pending"), len(subs))
-        for t in fresh:
-            subs.insert(at, inspection(t, self.spec).as_state())
-            at += 1
-            self.log.info("target_new", id=t.id, found_in=t.found_in, t_s=t.found_t_s,
-                          center_m=[round(c, 1) for c in t.center_m])
+        subs[at:at] = [state for state, _ in made]
+        return [state for state, sighted in made if sighted]
+
+    def _unfinished(self, what: str, why: str) -> None:
+        """Said once in the mission's outcome, which is then partial."""
+        if not any(u.startswith(what) for u in self.state.unfinished):
+            self.state.unfinished.append(f"{what} {why}")
+            self.log.warning("unfinished", what=what, why=why)
 
     def flying(self, path_id: str | None) -> SubareaState | None:
         """The subarea a path belongs to (None: a hold path, or none)."""

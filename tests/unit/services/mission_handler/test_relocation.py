@@ -18,6 +18,7 @@ from services.mission_handler.actions import AskRelocate, Now, Outbox, PublishDr
 from services.mission_handler.params import HandlerParams
 from services.mission_handler.relocation import Relocations
 from services.mission_handler.subareas import subareas, swath_width_m
+from services.mission_handler.tour import Tour
 from tests.unit.services.mission_handler.test_mission_core import SPEC, Quiet, nav, report
 
 pytestmark = pytest.mark.unit
@@ -179,3 +180,50 @@ def test_a_box_seen_shorter_than_the_survey_found_moves_the_pass_only_across_its
     (a, b), = passing.lines
     mid = (np.array(a[:2]) + np.array(b[:2])) / 2
     np.testing.assert_allclose(mid, np.array(target.center_m) + 1.5 * v, atol=1e-9)
+
+
+def test_a_whole_target_passed_again_is_sighted_first_and_its_sighting_measures_no_drift():
+    """Its pass, flown over a piece, ran off the whole seen later: the whole gets a pass of its
+    own, sighted first (aimed once by the drift, not twice), made over what the sighting saw;
+    that box mixes soundings the drift estimate filed, so the drift is left as it was."""
+    r, state, out = made()
+    sight, passing = state.subareas[0], state.subareas[1]
+    sight.status = "done"
+    r.waiting(passing, now())
+    piece = state.detection.targets[0]
+    r.answered(0, Relocation(t_s=1000.0, target_id=0, seen=True,
+                             center_m=(piece.center_m[0] + 2.0, piece.center_m[1] - 1.0),
+                             points=300), "", now())
+    passing.status = "done"
+    out.take()
+    drift = (state.drift.shift_m, state.drift.updates)
+    assert passing.shift_m == pytest.approx((2.0, -1.0))  # the frame its line is in
+    u = np.array([math.cos(piece.yaw_rad), math.sin(piece.yaw_rad)])
+    centre = np.array(piece.center_m) + 6.0 * np.array([-u[1], u[0]])  # 6 m across
+    whole = piece.model_copy(update={"center_m": tuple(centre),
+                                     "size_m": (piece.size_m[0] + 10, *piece.size_m[1:])})
+    tour = Tour(state, SPEC, Quiet())
+    again = tour.update(state.detection.model_copy(update={"targets": [whole], "seq": 1}),
+                        begun=None)
+    assert [s.label for s in again] == ["inspect:0.2"]
+    r.again(again, here=(0.0, 0.0))
+    labels = [s.label for s in state.subareas]
+    k = labels.index("inspect:0.2")
+    assert labels[k - 1] == "sight:0.2" and again[0].awaits_sighting
+    second = state.subareas[k - 1]
+    before = np.array(second.lines[0])
+    r.aim(second, None)
+    np.testing.assert_allclose(np.array(second.lines[0]) - before,
+                               [[*drift[0], 0], [*drift[0], 0]], atol=1e-9)
+    second.status = "done"
+    assert r.waiting(again[0], now(1400.0))
+    (ask,) = [a.request for a in out.take() if isinstance(a, AskRelocate)]
+    assert ask.expected_m == pytest.approx(tuple(centre + np.array(drift[0])))
+    seen = (centre[0] + drift[0][0] + 0.7, centre[1] + drift[0][1] - 0.4)
+    r.answered(0, Relocation(t_s=1400.0, target_id=0, seen=True, center_m=seen, points=900),
+               "", now(1400.0))
+    (a, b), = again[0].lines
+    assert math.dist(((a[0] + b[0]) / 2, (a[1] + b[1]) / 2), seen) < 1e-6
+    assert (state.drift.shift_m, state.drift.updates) == drift
+    assert state.drift.relocations[-1].shift_m is None
+    assert tour.update(state.detection.model_copy(update={"seq": 2}), begun=None) == []

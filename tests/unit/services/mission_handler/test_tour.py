@@ -212,11 +212,77 @@ def test_pieces_merged_give_way_to_one_pass_unless_one_has_begun():
     assert t.subareas[-1].label == "fill:0"
 
 
-def test_a_piece_already_flown_counts_for_the_whole_target():
-    subs = [insp(1, "done"), insp(0), fill(0)]  # 1, flown, turned out a piece of 0
-    t = tour(subs)
-    t.update(seen([target(0, length=40.0)], merged={1: 0}), begun=None)
-    assert [s.label for s in t.subareas] == ["inspect:1", "fill:0"]
+def moved(t: DetectedTarget, along_m: float = 0.0, across_m: float = 0.0,
+          **update) -> DetectedTarget:
+    """The target with its centre moved along its axis and across it."""
+    u = (math.cos(t.yaw_rad), math.sin(t.yaw_rad))
+    n, e = t.center_m
+    return t.model_copy(update={"center_m": (n + along_m * u[0] - across_m * u[1],
+                                             e + along_m * u[1] + across_m * u[0]), **update})
+
+
+def piece_flown(whole: DetectedTarget, along_m: float, across_m: float,
+                shift_m=(0.0, 0.0)) -> SubareaState:
+    """Target 1's pass, flown: made from a 10 m piece so far along and across the whole, in a
+    frame `shift_m` from the survey's."""
+    piece = moved(whole, along_m, across_m, id=1, size_m=(10.0, 4.0, 3.0))
+    piece = piece.model_copy(update={"center_m": (piece.center_m[0] + shift_m[0],
+                                                  piece.center_m[1] + shift_m[1])})
+    s = inspection(piece, SPEC).as_state()
+    return s.model_copy(update={"status": "done", "path_ids": ["inspect:1/line/3"],
+                                "shift_m": shift_m})
+
+
+@given(along=st.floats(-15.0, 15.0), across=st.floats(-0.5, 0.5))
+def test_a_piece_flown_over_the_whole_targets_centre_counts_for_it(along, across):
+    whole = target(0, length=40.0)
+    t = tour([piece_flown(whole, along, across), insp(0), fill(0)])
+    again = t.update(seen([whole], merged={1: 0}), begun=None)
+    assert [s.label for s in t.subareas] == ["inspect:1", "fill:0"] and again == []
+    assert t.state.unfinished == []
+
+
+@given(along=st.floats(-15.0, 15.0), across=st.floats(2.0, 8.0), side=st.sampled_from([-1, 1]))
+def test_a_piece_flown_beside_the_whole_targets_centre_gets_it_a_pass_of_its_own(
+        along, across, side):
+    whole = target(0, length=40.0)
+    t = tour([piece_flown(whole, along, side * across), insp(0), fill(0)])
+    r = seen([whole], merged={1: 0})
+    again = t.update(r, begun=None)
+    assert [s.label for s in t.subareas] == ["inspect:1", "inspect:0.2", "fill:0"]
+    assert again == [t.subareas[1]]
+    assert t.subareas[1].lines == list(inspection(whole, SPEC).lines)  # the whole's box
+    assert t.update(r, begun=None) == []  # one is to come: not another
+    assert len(t.subareas) == 3
+
+
+def test_a_pass_is_judged_in_the_frame_it_was_made_in():
+    whole = target(0, length=40.0)
+    shift = (3.0, -4.0)
+    over = piece_flown(whole, 5.0, 0.0, shift_m=shift)  # over it, in a frame 5 m off
+    t = tour([over, fill(0)])
+    assert t.update(seen([whole], merged={1: 0}), begun=None) == []
+    blind = over.model_copy(update={"shift_m": (0.0, 0.0)})  # the same line, taken as unshifted
+    t = tour([blind, fill(0)])
+    assert [s.label for s in t.update(seen([whole], merged={1: 0}), begun=None)] == \
+        ["inspect:0.2"]
+
+
+def test_a_target_whose_box_moves_off_its_flown_pass_is_passed_once_more_then_told():
+    first = target(0)
+    t = tour([insp(0, "done", ["inspect:0/line/2"]), fill(0)])
+    assert t.update(seen([first]), begun=None) == []  # as it was: inspected
+    again = t.update(seen([moved(first, across_m=4.0)]), begun=None)
+    assert [s.label for s in again] == ["inspect:0.2"]
+    again[0].status = "done"
+    assert t.update(seen([moved(first, across_m=4.0)]), begun=None) == []  # the second is over it
+    # seen elsewhere again: two passes are all a target gets, and the outcome says so
+    assert t.update(seen([moved(first, across_m=-4.0)]), begun=None) == []
+    assert [s.label for s in t.subareas] == ["inspect:0", "inspect:0.2", "fill:0"]
+    (said,) = t.state.unfinished
+    assert said.startswith("target 0:") and "m from its centre" in said
+    t.update(seen([moved(first, across_m=-5.0)]), begun=None)
+    assert len(t.state.unfinished) == 1
 
 
 # -- what it tells -------------------------------------------------------------------------
