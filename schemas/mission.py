@@ -74,7 +74,8 @@ class SubareaState(Model):
     reason: str = ""
     path_ids: list[str] = Field(default_factory=list, description="the follower paths of it")
     shift_m: tuple[float, float] = Field(
-        (0.0, 0.0), description="the drift estimate its lines are aimed with, m")
+        (0.0, 0.0), description="m, the shift from the survey's frame its lines are made in: "
+        "the drift estimate they were aimed with, or what a sighting measured")
     awaits_sighting: bool = Field(
         False, description="an inspection not planned until its sighting says where the target "
         "is now")
