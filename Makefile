@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast test-soak test-faults test-dune soak-faults bench lint clean
+.PHONY: install demo test test-fast test-soak test-faults test-dune test-campaign soak-faults bench lint clean
 
 install: $(STAMP)
 
@@ -31,6 +31,11 @@ test-fast: $(STAMP)
 # Long runs on a loaded host (CPU hogs started by the tests themselves); .ci/run runs them.
 test-soak: $(STAMP)
 	$(BIN)/python -m pytest -m soak
+
+# `auv campaign` on real Dask clusters (issue 26): a local one, one started separately, Ctrl-C,
+# a lost worker, a hung mission; .ci/run runs them.
+test-campaign: $(STAMP)
+	$(BIN)/python -m pytest -m campaign -n 2
 
 # Whole missions with one fault each (issue 13's table), on a real router: .ci/run runs them.
 test-faults: $(STAMP)

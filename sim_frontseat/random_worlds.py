@@ -21,6 +21,18 @@ TIDE_PERIOD_MISSION_S = 44712.0  # the lunar M2 tide, 12.42 h
 MAX_RANDOM_WALK = 0.05  # m/sqrt(s): see real_ocean
 
 
+# The real ocean the held-out soak and a campaign's random worlds fly: currents up to
+# 0.4 m/s, navigation drift 0.1-0.5 % of the distance run, up to 0.5 % spikes and sound-speed
+# errors up to 5 m/s (issue 25's claim holds over these).
+CAMPAIGN_OCEAN = {"ocean": True, "max_current_mps": 0.4, "drift_pct": (0.1, 0.5),
+                  "max_outliers": 0.005, "max_sound_speed_error_mps": 5.0}
+
+
+def ocean_world(seed: int) -> Scenario:
+    """A random world in the campaign's real ocean (CAMPAIGN_OCEAN)."""
+    return random_world(seed, **CAMPAIGN_OCEAN)
+
+
 def random_world(seed: int, *, targets: int | None = None, min_roughness_m: float = 0.03,
                  max_hill_m: float = 8.0, ocean: bool = False, max_current_mps: float = 0.5,
                  drift_pct: tuple[float, float] = (0.1, 0.6), max_outliers: float = 0.006,

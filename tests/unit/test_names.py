@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat", "scoring")
+PACKAGES = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat", "scoring",
+            "campaign")
 FILES = sorted(p for pkg in PACKAGES for p in (REPO / pkg).rglob("*.py"))
 CONSTANT = re.compile(r"^_?[A-Z][A-Z0-9_]*$")
 TYPE_NAME = re.compile(r"^[A-Z][a-z0-9]+(?:[A-Z][a-z0-9]*)*$")  # CapWords

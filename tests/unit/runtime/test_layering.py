@@ -17,7 +17,8 @@ from schemas.system import SYSTEM_TOPICS
 from schemas.topics import QUERIES, TOPICS
 
 REPO = Path(__file__).resolve().parents[3]
-OURS = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat", "scoring")
+OURS = ("runtime", "schemas", "services", "sim_frontseat", "dune_frontseat", "scoring",
+        "campaign")
 # The command line reaches every layer (lazily, per command); it is not part of the core.
 COMMAND_LINE = {"runtime.cli", "runtime.__main__"}
 
@@ -147,9 +148,14 @@ LAYERS: dict[str, frozenset[str]] = {
     "dune_frontseat": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
                                  "sim_frontseat.payload"}),
     # Scoring in truth holds a report against the world the simulator knows: its payload's
-    # world and sonar, never its physics. No layer may import it (tests and bench do).
+    # world and sonar, never its physics. No layer but a campaign's may import it (tests and
+    # bench do).
     "scoring": frozenset({"schemas", "runtime", "sim_frontseat.protocol",
                           "sim_frontseat.payload"}),
+    # A campaign flies `auv run`s (as processes, never importing a service) over the random
+    # worlds of the simulator, and scores them: the one layer that may import scoring.
+    "campaign": frozenset({"schemas", "runtime", "scoring", "sim_frontseat",
+                           "sim_frontseat.protocol", "sim_frontseat.payload"}),
 }
 # Package modules (`__init__`) that importing a module of a layer runs: no layer of their own.
 PACKAGES = {"runtime", "services", "sim_frontseat"}
@@ -198,6 +204,8 @@ def allowed(importer: str, imported: str) -> bool:
     ("runtime.mission.run", "scoring.score"), ("sim_frontseat.frontseat", "scoring.score"),
     ("services.detector.detect", "scoring.targets"), ("scoring.score", "sim_frontseat.vehicle"),
     ("scoring.coverage", "runtime.mission.coverage"), ("scoring.score", "services.planner"),
+    ("campaign.run", "services.planner.service"), ("scoring.score", "campaign.table"),
+    ("runtime.mission.run", "campaign.run"),
 ])
 def test_an_import_up_the_layers_or_across_services_is_refused(importer, imported):
     assert not allowed(importer, imported)
@@ -224,7 +232,7 @@ def test_every_import_runs_down_the_layers(module):
 
 
 @pytest.mark.parametrize("module", sorted(m for m in ALL if m.startswith(
-    ("services", "sim_frontseat", "dune_frontseat", "scoring"))))
+    ("services", "sim_frontseat", "dune_frontseat", "scoring", "campaign"))))
 def test_only_the_shells_touch_the_bus(module):
     # A command (`cli`) serves over the bus as a service's shell does.
     is_shell = module.endswith((".service", ".cli")) or module.endswith("__init__")
