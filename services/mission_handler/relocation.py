@@ -18,8 +18,14 @@ from schemas.nav import DriftEstimate, NavState, RelocationOutcome
 from services.mission_handler import drift
 from services.mission_handler.actions import AskRelocate, Now, Outbox, PublishDrift
 from services.mission_handler.params import HandlerParams
-from services.mission_handler.subareas import (Subarea, aimed_gap, fill_lanes, inspection,
-                                               sight_label, sighting)
+from services.mission_handler.subareas import (
+    Subarea,
+    aimed_gap,
+    fill_lanes,
+    inspection,
+    sight_label,
+    sighting,
+)
 
 # Below this stated uncertainty (1-sigma, m) at the survey's end, a target is where the survey
 # saw it, to well within the 2 m a pass must land: no sighting is worth its detour.

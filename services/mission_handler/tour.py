@@ -11,9 +11,13 @@ from schemas.bathymetry import BathymetryModel
 from schemas.detection import DetectionReport
 from schemas.mission import MissionCheckpoint, MissionSpec, MissionStatus, Phase, SubareaState
 from services.mission_handler.ordering import order
-from services.mission_handler.subareas import (Point3, inspection, pass_again,
-                                               pass_offset_m, subareas)
-
+from services.mission_handler.subareas import (
+    Point3,
+    inspection,
+    pass_again,
+    pass_offset_m,
+    subareas,
+)
 
 # A pass farther than this from its target's centre, as later reported, did not inspect it:
 # half the 2 m within which the pass must land in truth, the rest left to the navigation.
