@@ -54,7 +54,7 @@ def mission_task(mission: CampaignMission, settings: CampaignSettings, token: st
                               reason=f"its worker was lost {len(begun)} times: "
                               + ", ".join(str(e.get("worker")) for e in begun))
     stop = Event(stop_name(token), client=client)
-    asked = [0.0, False]
+    asked = [-math.inf, False]
 
     def stopping() -> bool:
         now = time.monotonic()
@@ -64,6 +64,9 @@ def mission_task(mission: CampaignMission, settings: CampaignSettings, token: st
                 asked[1] = bool(stop.is_set())
         return bool(asked[1])
 
+    if stopping():  # begun (or begun again, on a worker restarted) after Ctrl-C
+        return MissionOutcome(name=mission.name, result="stopped", reason="stopped",
+                              worker=name)
     return fly(mission, speed=settings.speed, limit_s=settings.limit_s, stop=stopping,
                worker=name, campaign=token, launch=mission.launch or settings.launch)
 

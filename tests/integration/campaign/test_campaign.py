@@ -268,10 +268,10 @@ def test_a_bad_file_and_a_hung_mission_are_rows_with_their_reasons_and_the_rest_
     renamed(SMALL, "fine", missions)
     (missions / "broken.yaml").write_text("name: broken\nsurvey: [unclosed\n")
     renamed(SMALL, "hangs", missions)
-    # its follower never answers: the lockstep lapses to real time, 1000 s of mission
+    # its frontseat, the service whose end ends the mission, blocks in a call for ever
     launch = yaml.safe_load((REPO / "launch" / "default.yaml").read_text())
     for s in launch["services"]:
-        if s["name"] == "follower":
+        if s["name"] == "frontseat":
             s["service"] = "tests.helpers.services:Stuck"
             s.pop("params", None)
     (missions / "hangs.launch.yaml").write_text(yaml.safe_dump(launch))
