@@ -54,7 +54,7 @@ class MissionCore:
         ids = Ids(state)
         self.follower = FollowerWatch(log)
         self.ahead = PathAhead(self.spec, self.follower, ids, self.out, log)
-        self.tour = Tour(state, self.spec, log)
+        self.tour = Tour(state, self.spec, log, follow_moves=params.relocate)
         self.control = Control(self.ahead, self.follower, self.tour, self.out, log)
         self.plans = PlanQueue(params, self.ahead, self.tour, ids, self.out, log)
         self.detects = DetectQueue(params.service_wait_s, log)

@@ -33,8 +33,10 @@ class HandlerParams(Model):
     obstacle_margin_m: float = Field(5.0, ge=0)
     relocate: bool = Field(
         True, description="when the navigation states an uncertainty: sight each target again "
-        "before its pass, fly the pass where it is seen, and aim what is still to fly with the "
-        "drift that shows (false: every pass and lane where the survey saw it)")
+        "before its pass, fly the pass where it is seen, aim what is still to fly with the "
+        "drift that shows, and pass a target again whose box moved off its pass (false: every "
+        "pass and lane where the survey saw it, and a target passed again only when it turns "
+        "out a whole of pieces)")
     relocate_timeout_s: float = Field(
         10.0, gt=0, description="give up on finding a target again, wall s; its pass is flown "
         "where the drift estimate puts it")

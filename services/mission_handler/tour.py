@@ -26,10 +26,15 @@ PASSES_MAX = 2  # passes of one target at most: a second is made over what the f
 
 
 class Tour:
-    def __init__(self, state: MissionCheckpoint, spec: MissionSpec, log: Any) -> None:
+    def __init__(self, state: MissionCheckpoint, spec: MissionSpec, log: Any,
+                 follow_moves: bool = True) -> None:
         self.state = state  # the subareas live in the checkpoint
         self.spec = spec
         self.log = log
+        # Whether a target whose box moved off its pass gets another (what a drifting frame
+        # does to a box seen again): off with the relocation (params.relocate). A whole made
+        # of pieces gets one either way: that is the detection's, not the drift's.
+        self.follow_moves = follow_moves
 
     @property
     def subareas(self) -> list[SubareaState]:
@@ -100,8 +105,9 @@ class Tour:
         passes and sightings not begun, each made from a piece's box, give way to one made
         from the whole target's. A pass begun (planned,
         flown or done) inspects its target only if it runs over the target's centre as now
-        reported; if none did, the target gets another. Returns the passes made from a
-        merged whole or again, which a drifting navigation sights first."""
+        reported; if none did, the target gets another (unless `follow_moves` is off and the
+        target is no whole of pieces). Returns the passes made from a merged whole or again,
+        which a drifting navigation sights first."""
         subs = self.subareas
         joined = report.merged
 
@@ -129,7 +135,8 @@ class Tour:
                 made.append((inspection(t, self.spec).as_state(), t.id in merged))
                 self.log.info("target_new", id=t.id, found_in=t.found_in, t_s=t.found_t_s,
                               center_m=[round(c, 1) for c in t.center_m])
-            elif t.id in begun_passes and t.id not in to_come:
+            elif t.id in begun_passes and t.id not in to_come \
+                    and (self.follow_moves or t.id in joined.values()):
                 passes = begun_passes[t.id]
                 off_m = min(pass_offset_m(s, t) for s in passes)
                 if off_m <= PASS_OFF_M:

@@ -58,30 +58,18 @@ def test_twenty_ocean_worlds_find_and_inspect_every_target_in_truth(tmp_path: Pa
 
 
 @pytest.mark.soak
-@pytest.mark.timeout(900)
-def test_without_finding_targets_again_the_drifting_mission_passes_twice_and_lands_worse(
+@pytest.mark.timeout(600)
+def test_without_finding_targets_again_the_drifting_mission_misses_one_in_truth(
         tmp_path: Path):
-    """The capability matters: the same mission with every pass flown where the survey saw
-    its target (`--set mission.relocate=false`) finds only from its own passes that they ran
-    off, flies targets again, takes longer, and its worst pass lands farther off in truth than
-    with the targets found again first."""
+    """The capability matters: the same mission, every pass flown where the survey saw its
+    target (`--set mission.relocate=false`), passes more than 2 m from one in truth."""
     scenario_file = REPO / "scenarios" / "currents-drift.yaml"
     scenario = load_yaml(Scenario, scenario_file)
-    runs = {}
-    for name, sets in (("sighted", ()), ("blind", ("mission.relocate=false",))):
-        _, report = run_auv(scenario_file, tmp_path / name, speed="max", sets=sets)
-        sc = score(report, scenario)
-        passes = [p.target_or_gap_id for p in report.plan if p.kind == "inspect"]
-        runs[name] = (report, sc, passes)
-    (on, on_sc, on_passes), (off, off_sc, off_passes) = runs["sighted"], runs["blind"]
-    assert off.drift is None and all(t.relocation is None for t in off.targets)
-    assert all(t.inspected for t in on_sc.targets)
-    assert len(on_passes) == len(set(on_passes)) == len(on_sc.targets)
-    assert len(off_passes) > len(set(off_passes))  # some target was passed again
-    assert off.trajectory[-1][0] > on.trajectory[-1][0]
-
-    def worst(sc):
-        return max(t.pass_distance_m if t.pass_distance_m is not None else math.inf
-                   for t in sc.targets)
-
-    assert worst(off_sc) > worst(on_sc)
+    _, report = run_auv(scenario_file, tmp_path, speed="max",
+                        sets=("mission.relocate=false",))
+    assert report.drift is None and all(t.relocation is None for t in report.targets)
+    sc = score(report, scenario)
+    missed = [t for t in sc.targets if not t.inspected]
+    assert missed, [(t.kind, t.pass_distance_m) for t in sc.targets]
+    assert all(t.pass_distance_m is None or t.pass_distance_m > 2.0 for t in missed)
+    assert any(math.isfinite(t.pass_distance_m or math.inf) for t in sc.targets)

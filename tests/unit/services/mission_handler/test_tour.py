@@ -268,6 +268,16 @@ def test_a_pass_is_judged_in_the_frame_it_was_made_in():
         ["inspect:0.2"]
 
 
+def test_with_the_relocation_off_only_a_whole_of_pieces_is_passed_again():
+    first = target(0)
+    t = tour([insp(0, "done", ["inspect:0/line/2"]), fill(0)])
+    t.follow_moves = False
+    assert t.update(seen([moved(first, across_m=4.0)]), begun=None) == []  # moved: left
+    whole = moved(target(0, length=40.0), across_m=4.0)
+    assert [s.label for s in t.update(seen([whole], merged={1: 0}), begun=None)] == \
+        ["inspect:0.2"]
+
+
 def test_a_target_whose_box_moves_off_its_flown_pass_is_passed_once_more_then_told():
     first = target(0)
     t = tour([insp(0, "done", ["inspect:0/line/2"]), fill(0)])
