@@ -127,20 +127,33 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def end_marked(mark: str, name: str = MARK) -> list[int]:
-    """SIGKILL every live process whose environment holds this mark: services live in process
-    groups of their own, and a run killed outright leaves them."""
+def marked(mark: str, name: str = MARK) -> list[int]:
+    """The live processes (zombies are dead) whose environment holds `name`=`mark`, but this
+    one."""
     needle = f"{name}={mark}\0".encode()
-    killed = []
+    found = []
     for proc in Path("/proc").iterdir():
         if not proc.name.isdigit() or int(proc.name) == os.getpid():
             continue
         try:
-            if needle in (proc / "environ").read_bytes():
-                os.kill(int(proc.name), signal.SIGKILL)
-                killed.append(int(proc.name))
+            stat = (proc / "stat").read_text()
+            if stat[stat.rindex(")") + 2] != "Z" and needle in (proc / "environ").read_bytes():
+                found.append(int(proc.name))
         except (OSError, ValueError):
             continue
+    return found
+
+
+def end_marked(mark: str, name: str = MARK) -> list[int]:
+    """SIGKILL every live process whose environment holds this mark: services live in process
+    groups of their own, and a run killed outright leaves them."""
+    killed = []
+    for pid in marked(mark, name):
+        try:
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+        except ProcessLookupError:
+            pass
     return killed
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from campaign.fly import marked
 from campaign.table import ROW_FILE
 from tests.conftest import REPO, auv_command, child_env, free_port
 
@@ -53,20 +54,7 @@ class Tagged:
                               capture_output=True, text=True, timeout=timeout_s)
 
     def alive(self, exclude: set[int] = frozenset()) -> list[int]:
-        needle = f"{TAG}={self.tag}\0".encode()
-        found = []
-        for proc in Path("/proc").iterdir():
-            if not proc.name.isdigit() or int(proc.name) in exclude:
-                continue
-            try:
-                stat = (proc / "stat").read_text()
-                if stat[stat.rindex(")") + 2] == "Z":
-                    continue
-                if needle in (proc / "environ").read_bytes():
-                    found.append(int(proc.name))
-            except (OSError, ValueError):
-                continue
-        return found
+        return [p for p in marked(self.tag, TAG) if p not in exclude]
 
     def none_left(self, exclude: set[int] = frozenset(), within_s: float = 30.0) -> None:
         end = time.monotonic() + within_s
