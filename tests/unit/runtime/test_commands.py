@@ -19,7 +19,7 @@ from schemas.files import FileError
 
 # design 4.1 and the README's table: every one must stay
 COMMANDS = {"run", "frontseat", "service", "launch", "monitor", "foxglove", "record",
-            "replay", "topics", "schemas"}
+            "replay", "topics", "schemas", "campaign"}
 
 
 def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
