@@ -20,6 +20,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
+from runtime.security import live_processes
 from schemas.campaign import CampaignMission, MissionOutcome
 from schemas.report import MissionReport
 from scoring import score
@@ -130,18 +131,8 @@ def _stop(proc: subprocess.Popen) -> None:
 def marked(mark: str, name: str = MARK) -> list[int]:
     """The live processes (zombies are dead) whose environment holds `name`=`mark`, but this
     one."""
-    needle = f"{name}={mark}\0".encode()
-    found = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit() or int(proc.name) == os.getpid():
-            continue
-        try:
-            stat = (proc / "stat").read_text()
-            if stat[stat.rindex(")") + 2] != "Z" and needle in (proc / "environ").read_bytes():
-                found.append(int(proc.name))
-        except (OSError, ValueError):
-            continue
-    return found
+    found = live_processes(environ=f"{name}={mark}\0".encode())
+    return [pid for pid in found if pid != os.getpid()]
 
 
 def end_marked(mark: str, name: str = MARK) -> list[int]:

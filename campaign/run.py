@@ -12,11 +12,19 @@ import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import dask
-from distributed import Client, Event, LocalCluster, as_completed, get_client, get_worker
+from distributed import (
+    Client,
+    Event,
+    KilledWorker,
+    LocalCluster,
+    as_completed,
+    get_client,
+    get_worker,
+)
 
 from campaign import summary, table
 from campaign.fly import end_campaign, fly
@@ -36,7 +44,6 @@ class CampaignSettings:
     speed: str = "max"
     limit_s: float = 900.0
     launch: str | None = None  # every mission's launch file; None: `auv run`'s default
-    progress: Callable[[str], None] = field(default=lambda line: print(line, file=sys.stderr))
 
 
 def mission_task(mission: CampaignMission, settings: CampaignSettings, token: str,
@@ -104,13 +111,18 @@ class CampaignOutcome:
         return not self.interrupted and all(r.passed for r in self.rows)
 
 
-def run(missions: list[CampaignMission], settings: CampaignSettings) -> CampaignOutcome:
+def say(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def run(missions: list[CampaignMission], settings: CampaignSettings,
+        progress: Callable[[str], None] = say) -> CampaignOutcome:
     out = settings.out
     out.mkdir(parents=True, exist_ok=True)
-    have = table.done(out)
-    rows = {name: r for name, r in have.items() if name in {m.name for m in missions}}
+    names = {m.name for m in missions}
+    rows = {name: r for name, r in table.done(out).items() if name in names}
     todo = [m for m in missions if m.name not in rows]
-    settings.progress(f"campaign: {len(missions)} mission(s), {len(rows)} already reported in "
+    progress(f"campaign: {len(missions)} mission(s), {len(rows)} already reported in "
                       f"{out}, {len(todo)} to fly")
     started = time.monotonic()
     interrupted = False
@@ -120,7 +132,7 @@ def run(missions: list[CampaignMission], settings: CampaignSettings) -> Campaign
     todo = [m for m in todo if m.scenario is not None]
     if todo:
         try:
-            _fly_all(todo, settings, rows, started)
+            _fly_all(todo, settings, rows, progress)
         except KeyboardInterrupt:
             interrupted = True
     ordered = [rows[m.name] for m in missions if m.name in rows]
@@ -130,25 +142,26 @@ def run(missions: list[CampaignMission], settings: CampaignSettings) -> Campaign
     return CampaignOutcome(rows=ordered, flown=len(todo), wall_s=wall_s, interrupted=interrupted)
 
 
-def _fly_all(todo: list[CampaignMission], settings: CampaignSettings, rows: dict[str, CampaignRow],
-             started: float) -> None:
+def _fly_all(todo: list[CampaignMission], settings: CampaignSettings,
+             rows: dict[str, CampaignRow], progress: Callable[[str], None]) -> None:
     token = uuid.uuid4().hex[:12]
     try:
         with cluster(settings) as client:
-            _submit_and_collect(client, todo, settings, rows, token)
+            _submit_and_collect(client, todo, settings, rows, token, progress)
     finally:
         end_campaign(token)  # on this host: what a lost local worker's mission left
 
 
-def _submit_and_collect(client: Client, todo: list[CampaignMission], settings: CampaignSettings,
-                        rows: dict[str, CampaignRow], token: str) -> None:
+def _submit_and_collect(client: Client, todo: list[CampaignMission],
+                        settings: CampaignSettings, rows: dict[str, CampaignRow], token: str,
+                        progress: Callable[[str], None]) -> None:
     stop = Event(stop_name(token), client=client)
     futures = {}
     for m in todo:
         key = f"mission-{m.name}-{token}"
-        futures[client.submit(mission_task, m, replace(settings, progress=print), token, key,
-                              key=key, pure=False)] = (m, key)
-    bar = CampaignProgress(len(todo), settings.progress)
+        futures[client.submit(mission_task, m, settings, token, key, key=key,
+                              pure=False)] = (m, key)
+    bar = CampaignProgress(len(todo), progress)
     try:
         for fut in as_completed(futures):
             m, key = futures[fut]
@@ -160,7 +173,7 @@ def _submit_and_collect(client: Client, todo: list[CampaignMission], settings: C
             r = rows[m.name] = _saved(settings.out, m, outcome, attempts)
             bar.done(r, running=_running(client))
     except KeyboardInterrupt:
-        settings.progress("campaign: stopping every mission (Ctrl-C)")
+        progress("campaign: stopping every mission (Ctrl-C)")
         stop.set()
         _wait(list(futures), STOP_WAIT_WALL_S)
         client.cancel(list(futures), force=True)
@@ -173,11 +186,11 @@ def _outcome(fut, m: CampaignMission) -> MissionOutcome:
     if fut.status == "finished":
         return fut.result()
     exc = fut.exception()
-    name = type(exc).__name__
-    if name == "KilledWorker":
+    if isinstance(exc, KilledWorker):
         return MissionOutcome(name=m.name, result="lost",
                               reason=f"its workers were lost: {exc}"[:500])
-    return MissionOutcome(name=m.name, result="failed", reason=f"{name}: {exc}"[:500])
+    return MissionOutcome(name=m.name, result="failed",
+                          reason=f"{type(exc).__name__}: {exc}"[:500])
 
 
 def _saved(out: Path, m: CampaignMission, outcome: MissionOutcome,

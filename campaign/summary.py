@@ -4,8 +4,6 @@ inspection passes' error, coverage and the real-time factor."""
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections import Counter
 from pathlib import Path
 
@@ -16,9 +14,8 @@ matplotlib.use("Agg")  # files only: a campaign runs on machines without a scree
 import matplotlib.pyplot as plt
 
 from schemas.campaign import CampaignRow
-
-HEIGHT_BANDS_M = (0.0, 1.0, 2.0, 4.0, math.inf)
-INSPECTED_WITHIN_M = 2.0  # the judge's radius (scoring/inspection.py), drawn on the plot
+from scoring.inspection import INSPECTED_WITHIN_M
+from scoring.targets import recall_by_height
 
 
 def write(out: Path, rows: list[CampaignRow], scores: dict[str, dict], wall_s: float) -> Path:
@@ -67,12 +64,11 @@ def _targets(scores: dict[str, dict]) -> list[dict]:
 
 def _recall(path: Path, rows: list[CampaignRow], scores: dict[str, dict]) -> None:
     targets = _targets(scores)
-    labels, recall, counts = [], [], []
-    for lo, hi in itertools.pairwise(HEIGHT_BANDS_M):
-        band = [t for t in targets if lo <= t["height_m"] < hi]
-        labels.append(f"{lo:g}-{hi:g} m" if math.isfinite(hi) else f"{lo:g} m +")
-        counts.append(len(band))
-        recall.append(sum(t["found"] for t in band) / len(band) if band else 0.0)
+    bands = recall_by_height([t["height_m"] for t in targets], [t["found"] for t in targets])
+    labels = [f"{b.min_height_m:g}-{b.max_height_m:g} m" if b.max_height_m is not None
+              else f"{b.min_height_m:g} m +" for b in bands]
+    recall = [b.recall or 0.0 for b in bands]
+    counts = [b.targets for b in bands]
     fig, ax = plt.subplots(figsize=(6, 3.5))
     bars = ax.bar(labels, recall, color="#3b7dd8")
     for b, n in zip(bars, counts, strict=True):

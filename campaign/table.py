@@ -5,10 +5,11 @@ plots)."""
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
 from pathlib import Path
 
+from runtime.files import write_atomically
 from schemas.campaign import CampaignMission, CampaignRow, MissionOutcome
 
 ROW_FILE = "row.json"  # in a mission's folder, written last: the mission is done
@@ -35,24 +36,15 @@ def row(mission: CampaignMission, outcome: MissionOutcome, attempts: int = 1) ->
                                      is not None) else round(sc.drift.final_pct_of_distance, 4))
 
 
-def write_atomically(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def save(out: Path, outcome: MissionOutcome, r: CampaignRow) -> None:
     """The mission's folder: its files, its score, then its row (a folder without a row is a
     mission to fly again)."""
     folder = out / r.name
-    folder.mkdir(parents=True, exist_ok=True)
     for rel, data in outcome.files.items():
-        target = folder / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(target, data)
+        write_atomically(folder / rel, data)
     if outcome.score is not None:
-        write_atomically(folder / "score.json", outcome.score.model_dump_json(indent=1).encode())
-    write_atomically(folder / ROW_FILE, r.model_dump_json(indent=1).encode())
+        write_atomically(folder / "score.json", outcome.score.model_dump_json(indent=1))
+    write_atomically(folder / ROW_FILE, r.model_dump_json(indent=1))
 
 
 def done(out: Path) -> dict[str, CampaignRow]:
@@ -68,15 +60,12 @@ def done(out: Path) -> dict[str, CampaignRow]:
 
 
 def write_csv(out: Path, rows: list[CampaignRow]) -> Path:
-    path = out / "campaign.csv"
-    tmp = path.with_name(".campaign.csv.tmp")
-    with tmp.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.model_dump().items()})
-    os.replace(tmp, path)
-    return path
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=COLUMNS)
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if v is None else v) for k, v in r.model_dump().items()})
+    return write_atomically(out / "campaign.csv", text.getvalue())
 
 
 def scores(out: Path, rows: list[CampaignRow]) -> dict[str, dict]:

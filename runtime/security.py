@@ -133,6 +133,12 @@ def check_listen(endpoints: list[str], tls: TlsFiles | None) -> None:
 def group_members(pgid: int, environ: bytes | None = None) -> list[int]:
     """The live processes of process group `pgid`; with `environ`, only those whose
     environment holds it (zombies are dead: never listed)."""
+    return live_processes(pgid=pgid, environ=environ)
+
+
+def live_processes(pgid: int | None = None, environ: bytes | None = None) -> list[int]:
+    """The live processes (zombies are dead: never listed), of process group `pgid` if given,
+    whose environment holds `environ` if given."""
     found = []
     for proc in Path("/proc").iterdir():
         if not proc.name.isdigit():
@@ -140,7 +146,7 @@ def group_members(pgid: int, environ: bytes | None = None) -> list[int]:
         try:
             stat = (proc / "stat").read_text()
             fields = stat[stat.rindex(")") + 2:].split()
-            if fields[0] == "Z" or int(fields[2]) != pgid:
+            if fields[0] == "Z" or (pgid is not None and int(fields[2]) != pgid):
                 continue
             if environ is not None and environ not in (proc / "environ").read_bytes():
                 continue

@@ -267,8 +267,7 @@ class Relocations:
             seen = self._moved(target)
             self.log.warning("target_not_seen", id=target_id, reason=why[:200],
                              pass_center_m=[round(v, 1) for v in seen.center_m])
-        made = inspection(seen, self.spec)
-        sub.lines = [tuple(line) for line in _along(made, sub).lines]
+        sub.lines = [tuple(line) for line in _along(inspection(seen, self.spec), sub).lines]
         # The frame the pass is in, from the survey's: what a later report is measured from.
         sub.shift_m = measured if measured is not None else d.shift_m
         d.relocations.append(RelocationOutcome(

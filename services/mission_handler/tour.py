@@ -103,11 +103,11 @@ class Tour:
 
         Pieces of one object, newly merged (not in `before`, the last report's merges): the
         passes and sightings not begun, each made from a piece's box, give way to one made
-        from the whole target's. A pass begun (planned,
-        flown or done) inspects its target only if it runs over the target's centre as now
-        reported; if none did, the target gets another (unless `follow_moves` is off and the
-        target is no whole of pieces). Returns the passes made from a merged whole or again,
-        which a drifting navigation sights first."""
+        from the whole target's. A pass begun (planned, flown or done) inspects its target
+        only if it runs over the target's centre as now reported; if none did, the target
+        gets another (unless `follow_moves` is off and the target is no whole of pieces).
+        Returns the passes made from a merged whole or again, which a drifting navigation
+        sights first."""
         subs = self.subareas
         joined = report.merged
 
